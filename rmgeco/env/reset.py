@@ -1,0 +1,78 @@
+"""Initial states: pinned cells where the params give them, random free cells elsewhere."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from rmgeco.env.config import EnvParams, TaxiConfig
+from rmgeco.env.state import NOT_IN_TAXI, EnvState
+
+
+def _cell_mask(cells: jax.Array, shape: tuple[int, ...]) -> jax.Array:
+    """bool[R, C] with the valid (non-negative) cells of ``cells`` int32[K, 2] set."""
+    valid = cells[:, 0] >= 0
+    mask = jnp.zeros(shape, dtype=bool)
+    return mask.at[jnp.maximum(cells[:, 0], 0), jnp.maximum(cells[:, 1], 0)].max(valid)
+
+
+def place_entities(
+    key: jax.Array,
+    free: jax.Array,
+    pins: jax.Array,
+    distinct: jax.Array | bool,
+    avoid: jax.Array | None = None,
+) -> jax.Array:
+    """Cells int32[K, 2] for K entities: ``pins[k]`` where pinned, else a random free cell.
+
+    With ``distinct``, random cells avoid each other and every pinned cell. ``avoid``
+    (int32[K, 2], optional) is one more cell per entity to stay off (a passenger's own start
+    cell, for its destination).
+    """
+    num_cols = free.shape[1]
+    pinned = _cell_mask(pins, free.shape)
+    taken = jnp.zeros_like(free)
+    cells = []
+    for k, subkey in enumerate(jax.random.split(key, pins.shape[0])):
+        mask = free & ~(distinct & (taken | pinned))
+        if avoid is not None:
+            mask = mask.at[avoid[k, 0], avoid[k, 1]].set(False)
+        flat = jax.random.categorical(subkey, jnp.where(mask.ravel(), 0.0, -jnp.inf))
+        drawn = jnp.stack([flat // num_cols, flat % num_cols]).astype(jnp.int32)
+        cell = jnp.where(pins[k, 0] >= 0, pins[k], drawn)
+        taken = taken.at[cell[0], cell[1]].set(True)
+        cells.append(cell)
+    return jnp.stack(cells)
+
+
+def reset_state(config: TaxiConfig, key: jax.Array, params: EnvParams) -> EnvState:
+    """A fresh state: full tanks, engines on, no passenger aboard, step counters at zero."""
+    taxi_key, start_key, dest_key = jax.random.split(key, 3)
+    free = ~params.blocked
+    taxi_distinct = config.distinct_taxi_starts | jnp.any(params.can_collide)
+    taxi_cell = place_entities(taxi_key, free, params.taxi_start, taxi_distinct)
+    start = place_entities(
+        start_key, free, params.passenger_start, config.distinct_passenger_starts
+    )
+    if config.pickup_only:
+        destination = jnp.full_like(start, -1)
+    else:
+        destination = place_entities(
+            dest_key, free, params.passenger_destination, config.distinct_destinations, avoid=start
+        )
+    num_taxis, num_passengers = config.num_taxis, config.num_passengers
+    return EnvState(
+        taxi_cell=taxi_cell,
+        fuel=params.max_fuel,
+        engine_on=jnp.ones(num_taxis, dtype=bool),
+        steps=jnp.zeros(num_taxis, dtype=jnp.int32),
+        collided=jnp.zeros(num_taxis, dtype=bool),
+        stuck=jnp.zeros(num_taxis, dtype=bool),
+        out_of_time=jnp.zeros(num_taxis, dtype=bool),
+        passenger_cell=start,
+        passenger_destination=destination,
+        passenger_taxi=jnp.full(num_passengers, NOT_IN_TAXI, dtype=jnp.int32),
+        arrived=jnp.zeros(num_passengers, dtype=bool),
+        picked_up=jnp.zeros(num_passengers, dtype=bool),
+        time=jnp.zeros((), dtype=jnp.int32),
+    )
