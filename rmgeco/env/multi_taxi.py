@@ -136,7 +136,7 @@ class AutoReset:
 
     def step(self, key: jax.Array, state: EnvState, actions: jax.Array, params: EnvParams):
         step_key, reset_key = jax.random.split(key)
-        obs, state, reward, terminated, truncated, info = self.env.step(
+        obs, state, reward, terminated, truncated, step_info = self.env.step(
             step_key, state, actions, params
         )
         new_obs, new_state = self.env.reset(reset_key, params)
