@@ -135,7 +135,11 @@ class AutoReset:
         return self.env.reset(key, params)
 
     def step(self, key: jax.Array, state: EnvState, actions: jax.Array, params: EnvParams):
-        step_key, reset_key = jax.random.split(key)
+        # The step only draws randomness for stochastic actions; otherwise the reset may use
+        # the key alone, which saves a split per env and step in batched training.
+        step_key, reset_key = (
+            jax.random.split(key) if self.env.config.stochastic_actions else (key, key)
+        )
         obs, state, reward, terminated, truncated, step_info = self.env.step(
             step_key, state, actions, params
         )

@@ -17,7 +17,7 @@ def _cell_mask(cells: jax.Array, shape: tuple[int, ...]) -> jax.Array:
 
 
 def place_entities(
-    key: jax.Array,
+    uniforms: jax.Array,
     free: jax.Array,
     pins: jax.Array,
     distinct: jax.Array | bool,
@@ -25,19 +25,22 @@ def place_entities(
 ) -> jax.Array:
     """Cells int32[K, 2] for K entities: ``pins[k]`` where pinned, else a random free cell.
 
-    With ``distinct``, random cells avoid each other and every pinned cell. ``avoid``
-    (int32[K, 2], optional) is one more cell per entity to stay off (a passenger's own start
-    cell, for its destination).
+    ``uniforms`` (float[K], in [0, 1)) pick each random cell uniformly among the allowed ones;
+    one draw per entity keeps resets cheap inside batched training. With ``distinct``, random
+    cells avoid each other and every pinned cell. ``avoid`` (int32[K, 2], optional) is one more
+    cell per entity to stay off (a passenger's own start cell, for its destination).
     """
     num_cols = free.shape[1]
     pinned = _cell_mask(pins, free.shape)
     taken = jnp.zeros_like(free)
     cells = []
-    for k, subkey in enumerate(jax.random.split(key, pins.shape[0])):
+    for k in range(pins.shape[0]):
         mask = free & ~(distinct & (taken | pinned))
         if avoid is not None:
             mask = mask.at[avoid[k, 0], avoid[k, 1]].set(False)
-        flat = jax.random.categorical(subkey, jnp.where(mask.ravel(), 0.0, -jnp.inf))
+        allowed = mask.ravel()
+        rank = jnp.floor(uniforms[k] * allowed.sum()).astype(jnp.int32)
+        flat = jnp.argmax(jnp.cumsum(allowed) > rank)
         drawn = jnp.stack([flat // num_cols, flat % num_cols]).astype(jnp.int32)
         cell = jnp.where(pins[k, 0] >= 0, pins[k], drawn)
         taken = taken.at[cell[0], cell[1]].set(True)
@@ -47,20 +50,25 @@ def place_entities(
 
 def reset_state(config: TaxiConfig, key: jax.Array, params: EnvParams) -> EnvState:
     """A fresh state: full tanks, engines on, no passenger aboard, step counters at zero."""
-    taxi_key, start_key, dest_key = jax.random.split(key, 3)
+    num_taxis, num_passengers = config.num_taxis, config.num_passengers
+    uniforms = jax.random.uniform(key, (num_taxis + 2 * num_passengers,))
+    taxi_uniforms, start_uniforms = uniforms[:num_taxis], uniforms[num_taxis:-num_passengers]
     free = ~params.blocked
     taxi_distinct = config.distinct_taxi_starts | jnp.any(params.can_collide)
-    taxi_cell = place_entities(taxi_key, free, params.taxi_start, taxi_distinct)
+    taxi_cell = place_entities(taxi_uniforms, free, params.taxi_start, taxi_distinct)
     start = place_entities(
-        start_key, free, params.passenger_start, config.distinct_passenger_starts
+        start_uniforms, free, params.passenger_start, config.distinct_passenger_starts
     )
     if config.pickup_only:
         destination = jnp.full_like(start, -1)
     else:
         destination = place_entities(
-            dest_key, free, params.passenger_destination, config.distinct_destinations, avoid=start
+            uniforms[-num_passengers:],
+            free,
+            params.passenger_destination,
+            config.distinct_destinations,
+            avoid=start,
         )
-    num_taxis, num_passengers = config.num_taxis, config.num_passengers
     return EnvState(
         taxi_cell=taxi_cell,
         fuel=params.max_fuel,
