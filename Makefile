@@ -1,4 +1,5 @@
 # rmgeco: every target sets up what it needs (a .venv with pinned installs).
+# constraints.txt pins every transitive version; pyproject.toml holds the supported ranges.
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
@@ -9,10 +10,10 @@ export XLA_FLAGS ?= --xla_force_host_platform_device_count=2
 
 install: $(STAMP)
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -e ".[dev]"
+	$(BIN)/pip install --quiet -c constraints.txt -e ".[dev]"
 	touch $(STAMP)
 
 demo: $(STAMP)

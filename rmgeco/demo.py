@@ -4,13 +4,14 @@ on the paper's 4x4 map, printed frame by frame with its return."""
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import jax
 
 from rmgeco.env import make_env
 from rmgeco.env.navigation import move_table, shortest_path
 
-DEMO_OPTIONS = {"domain_map": "SMALL_4X4_RMGECO", "max_steps": 100}
+DEMO_OPTIONS: dict[str, Any] = {"domain_map": "SMALL_4X4_RMGECO", "max_steps": 100}
 
 
 def scripted_episode(seed: int = 0, show: Callable[[str], None] = print) -> float:
@@ -32,7 +33,7 @@ def scripted_episode(seed: int = 0, show: Callable[[str], None] = print) -> floa
     )
     names = env.action_names()
     plan = [*to_passenger, names.index("pickup"), *to_destination, names.index("dropoff")]
-    show(f"start (seed {seed}):\n{env.render(state, params)}\n")
+    show(f"start (seed {seed}):\n{env.render_text(state, params)}\n")
     total = 0.0
     key = jax.random.key(seed + 1)
     for t, action in enumerate(plan):
@@ -41,7 +42,7 @@ def scripted_episode(seed: int = 0, show: Callable[[str], None] = print) -> floa
         total += float(reward[0])
         events = [env.event_names()[e] for e, flag in enumerate(info["events"][0]) if flag]
         show(f"step {t + 1}: {names[action]}, reward {float(reward[0]):+g}, events {events}")
-        show(env.render(state, params) + "\n")
+        show(env.render_text(state, params) + "\n")
         if terminated or truncated:
             break
     show(f"return: {total:g} ({'terminated' if terminated else 'not finished'})")

@@ -69,7 +69,7 @@ def play(config: PlayConfig, keys: Iterable[str], show: Callable[[str], None] = 
     key, subkey = jax.random.split(key)
     _, state = env.reset(subkey, params)
     total, episode = 0.0, 1
-    show(f"{env.render(state, params)}\nactions: {', '.join(names)}; q quits, n restarts")
+    show(f"{env.render_text(state, params)}\nactions: {', '.join(names)}; q quits, n restarts")
     for pressed in keys:
         if pressed == "q":
             break
@@ -77,7 +77,7 @@ def play(config: PlayConfig, keys: Iterable[str], show: Callable[[str], None] = 
             key, subkey = jax.random.split(key)
             _, state = env.reset(subkey, params)
             total, episode = 0.0, episode + 1
-            show(f"episode {episode}\n{env.render(state, params)}")
+            show(f"episode {episode}\n{env.render_text(state, params)}")
             continue
         action = action_for(pressed, names)
         if action is None:
@@ -88,7 +88,7 @@ def play(config: PlayConfig, keys: Iterable[str], show: Callable[[str], None] = 
         total += float(reward[0])
         events = [env.event_names()[e] for e, flag in enumerate(info["events"][0]) if flag]
         show(
-            f"{env.render(state, params)}\n{names[action]}: reward {float(reward[0]):+g}, events {', '.join(events)}, return {total:g}"
+            f"{env.render_text(state, params)}\n{names[action]}: reward {float(reward[0]):+g}, events {', '.join(events)}, return {total:g}"
         )
         if terminated or truncated:
             show(

@@ -11,9 +11,9 @@ Vertical moves are never walled: only the border and ``X`` cells stop them. Grid
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cache
-from collections.abc import Sequence
 from importlib import resources
 
 import numpy as np
@@ -55,11 +55,14 @@ def _fail(row: int, col: int, char: str, problem: str, allowed: str) -> MapError
 
 
 def _check_border(line: str, row: int) -> None:
-    if len(line) < 3 or line[0] != "+" or line[-1] != "+":
-        raise MapError(f"map row {row}: a border row must look like '+-----+', got {line!r}")
-    for col, char in enumerate(line[1:-1], start=1):
-        if char != "-":
-            raise _fail(row, col, char, "unexpected border character", "'-' inside '+...+'")
+    for col, char in enumerate(line):
+        corner = col in (0, len(line) - 1)
+        if char != ("+" if corner else "-"):
+            where = "border corner" if corner else "border character"
+            allowed = (
+                "'+' at both ends of a border row '+-----+'" if corner else "'-' inside '+...+'"
+            )
+            raise _fail(row, col, char, f"unexpected {where}", allowed)
 
 
 def parse_map(lines: Sequence[str] | str) -> MapArrays:
@@ -77,9 +80,12 @@ def parse_map(lines: Sequence[str] | str) -> MapArrays:
     width = len(rows[0])
     for index, line in enumerate(rows):
         if len(line) != width:
+            col = min(len(line), width)
+            found = f"character {line[col]!r}" if len(line) > width else "the end of the row"
             raise MapError(
-                f"map row {index} has {len(line)} characters but row 0 has {width}: rows must "
-                "all have the same length (ragged map)"
+                f"map row {index}, column {col}: found {found}; row {index} has {len(line)} "
+                f"characters but row 0 has {width}: rows must all have the same length "
+                "(ragged map)"
             )
     if width % 2 == 0:
         raise MapError(f"map rows have {width} characters; a map of C cells has 2 * C + 1")

@@ -104,6 +104,10 @@ class MultiTaxi:
     def observe(self, state: EnvState, params: EnvParams) -> Observation:
         return observe(self.config, state, params)
 
+    def render_text(self, state: EnvState, params: EnvParams) -> str:
+        """The ANSI text picture with one status line per taxi and passenger."""
+        return render_ansi(self.config, state, params)
+
     def render(self, state: EnvState, params: EnvParams, mode: str = "ansi") -> str | np.ndarray:
         """``"ansi"``: text with status lines; ``"rgb_array"``: uint8[H, W, 3]."""
         if mode == "ansi":

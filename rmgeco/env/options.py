@@ -131,7 +131,7 @@ def _limit(name: str, values: list[float]) -> np.ndarray:
     for v in values:
         if v is None or v == math.inf:
             out.append(UNLIMITED)
-        elif v != int(v) or v < 1 or v >= UNLIMITED:
+        elif not math.isfinite(v) or v != int(v) or v < 1 or v >= UNLIMITED:
             raise ValueError(
                 f"{name}: {v!r} is not allowed; give a positive whole number or math.inf"
             )
@@ -150,6 +150,8 @@ def _cells(name: str, cells: Sequence[Cell] | None, count: int, arrays: MapArray
     out = np.full((count, 2), RANDOM_CELL, dtype=np.int32)
     num_rows, num_cols = arrays.shape
     for k, cell in enumerate(cells):
+        if cell is not None and np.shape(cell) != (2,):
+            raise ValueError(f"{name}[{k}]: {cell!r} is not a cell; give (row, col) or None")
         if cell is None or tuple(cell) == (RANDOM_CELL, RANDOM_CELL):
             continue
         row, col = (int(v) for v in cell)
@@ -278,7 +280,7 @@ def _check_counts(options: TaxiOptions, arrays: MapArrays) -> None:
     needed = max(options.num_taxis, options.num_passengers + (0 if options.pickup_only else 1))
     if needed > free:
         raise ValueError(
-            f"the map has {free} free cells, too few for {options.num_taxis} taxis and {options.num_passengers} passengers"
+            f"num_taxis={options.num_taxis}, num_passengers={options.num_passengers}: the map has {free} free cells, too few for {options.num_taxis} taxis and {options.num_passengers} passengers"
         )
     if options.cell_pixels < 4:
         raise ValueError(f"cell_pixels: {options.cell_pixels}; give at least 4")
@@ -319,7 +321,7 @@ def build(options: TaxiOptions) -> tuple[TaxiConfig, EnvParams]:
     for k in range(p):
         if start[k, 0] >= 0 and (start[k] == destination[k]).all():
             raise ValueError(
-                f"passenger {k}: start and destination are both {tuple(start[k])}; they must differ"
+                f"passenger_start_cells[{k}] and passenger_destinations[{k}]: passenger {k} has start and destination both {tuple(int(v) for v in start[k])}; they must differ"
             )
     params = EnvParams(
         blocked=jnp.asarray(arrays.blocked),

@@ -1,0 +1,112 @@
+"""The command line: demo, play, bench, and the shortest paths the demo drives along."""
+
+from __future__ import annotations
+
+import json
+
+import jax
+import numpy as np
+import pytest
+
+from rmgeco.cli import main
+from rmgeco.demo import scripted_episode
+from rmgeco.env import make_env
+from rmgeco.env.navigation import move_table, shortest_path
+from rmgeco.play import KEY_ACTIONS, PlayConfig, action_for, play
+
+SOUTH, NORTH, EAST, WEST = range(4)
+
+
+def test_shortest_path_goes_around_a_wall():
+    _, params = make_env(domain_map="SMALL_4X4_RMGECO")
+    table = move_table(params)
+    # (0, 1) | (0, 2) are walled apart: the way round is down, east, up.
+    path = shortest_path(table, (0, 0), (0, 2))
+    assert len(path) == 4 and path[-1] == NORTH
+    cell = (0, 0)
+    for move in path:
+        cell = tuple(table[cell][move].tolist())
+    assert cell == (0, 2)
+    assert tuple(table[0, 1, EAST]) == (0, 1)  # the wall bounces the taxi back
+    assert tuple(table[0, 1, SOUTH]) == (1, 1)  # vertical moves are never walled
+
+
+def test_shortest_path_on_an_open_map_is_manhattan():
+    _, params = make_env(domain_map="SMALL_NO_OBS_MAP")
+    path = shortest_path(move_table(params), (0, 0), (4, 4))
+    assert len(path) == 8 and path.count(SOUTH) == 4 and path.count(EAST) == 4
+
+
+def test_shortest_path_reports_an_unreachable_goal():
+    rows = ["+---+", "| |X|", "+---+"]
+    _, params = make_env(domain_map=rows, pickup_only=True)
+    with pytest.raises(ValueError, match="no path"):
+        shortest_path(move_table(params), (0, 0), (0, 1))
+
+
+def test_demo_episode_delivers_the_passenger():
+    lines: list[str] = []
+    total = scripted_episode(seed=3, show=lines.append)
+    steps = [line for line in lines if line.startswith("step ")]
+    # -1 a step, +100 for the final dropoff: the return counts the steps taken.
+    assert total == 100 - len(steps)
+    assert "final_dropoff" in steps[-1]
+    assert lines[-1] == f"return: {total:g} (terminated)"
+
+
+def test_play_keys_map_to_actions():
+    names = ["south", "north", "east", "west", "pickup", "dropoff", "standby"]
+    assert action_for("\x1b[A", names) == NORTH
+    assert action_for("d", names) == EAST
+    assert action_for("r", names) is None  # refuel only exists with finite fuel
+    assert set(KEY_ACTIONS.values()) >= set(names)
+
+
+def test_play_session_picks_the_passenger_up():
+    config = PlayConfig(pickup_only=True, seed=5)
+    env, params = make_env(
+        domain_map=config.map, pickup_only=True, max_steps=100, has_standby_action=True
+    )
+    _, reset_key = jax.random.split(jax.random.key(config.seed))
+    _, state = env.reset(reset_key, params)
+    start, passenger = (
+        tuple(np.asarray(c).tolist()) for c in (state.taxi_cell[0], state.passenger_cell[0])
+    )
+    keys = [
+        {SOUTH: "s", NORTH: "w", EAST: "d", WEST: "a"}[m]
+        for m in shortest_path(move_table(params), start, passenger)
+    ]
+    lines: list[str] = []
+    total = play(config, [*keys, "p", "q"], show=lines.append)
+    assert total == 100 - (len(keys) + 1)
+    assert any("episode over (terminated)" in line for line in lines)
+
+
+def test_play_rejects_an_unknown_map():
+    with pytest.raises(ValueError, match="known maps"):
+        play(PlayConfig(map="NOPE"), [])
+
+
+def test_cli_unknown_command(capsys):
+    assert main(["fly"]) == 2
+    assert "unknown command 'fly'" in capsys.readouterr().err
+
+
+def test_bench_env_prints_one_json_object(capsys):
+    sizes = [
+        "--batch-size",
+        "8",
+        "--batched-steps",
+        "5",
+        "--single-steps",
+        "5",
+        "--gymnasium-steps",
+        "5",
+        "--repeats",
+        "1",
+    ]
+    assert main(["bench", "env", "--json", *sizes]) == 0
+    result = json.loads(capsys.readouterr().out)
+    for name in ("batched_steps_per_s", "single_steps_per_s", "gymnasium_steps_per_s"):
+        assert isinstance(result[name], int) and result[name] > 0
+    assert result["config"]["batch_size"] == 8
