@@ -90,14 +90,14 @@ def _dropoff(
     index = jnp.arange(state.passenger_taxi.shape[0])
     aboard = (state.passenger_taxi == i) & ((chosen < 0) | (index == chosen))
     at_destination = aboard & (state.passenger_destination == state.taxi_cell[i]).all(axis=1)
-    final_passenger = jnp.argmax(at_destination)
-    in_order = _order_allowed(params.dropoff_rank, state.arrived)[final_passenger]
-    final = act & at_destination.any() & in_order
+    # Of the passengers at their destination, the first the dropoff order lets arrive.
+    deliverable = at_destination & _order_allowed(params.dropoff_rank, state.arrived)
+    final = act & deliverable.any()
     intermediate = act & ~at_destination.any() & aboard.any() & ~params.no_intermediate_dropoff
     flags[Event.FINAL_DROPOFF] = final
     flags[Event.INTERMEDIATE_DROPOFF] = intermediate
     flags[Event.BAD_DROPOFF] = act & ~final & ~intermediate
-    dropped = jnp.where(final, final_passenger, jnp.argmax(aboard))
+    dropped = jnp.where(final, jnp.argmax(deliverable), jnp.argmax(aboard))
     leaves = (final | intermediate) & (index == dropped)
     gap = jnp.abs(state.passenger_destination[dropped] - state.taxi_cell[i]).sum()
     return gap, state.replace(

@@ -28,7 +28,8 @@ def place_entities(
     ``uniforms`` (float[K], in [0, 1)) pick each random cell uniformly among the allowed ones;
     one draw per entity keeps resets cheap inside batched training. With ``distinct``, random
     cells avoid each other and every pinned cell. ``avoid`` (int32[K, 2], optional) is one more
-    cell per entity to stay off (a passenger's own start cell, for its destination).
+    cell per entity to stay off, ``-1`` for none (a passenger's start cell, for its destination;
+    its pinned destination, for its start).
     """
     num_cols = free.shape[1]
     pinned = _cell_mask(pins, free.shape)
@@ -37,7 +38,7 @@ def place_entities(
     for k in range(pins.shape[0]):
         mask = free & ~(distinct & (taken | pinned))
         if avoid is not None:
-            mask = mask.at[avoid[k, 0], avoid[k, 1]].set(False)
+            mask &= ~_cell_mask(avoid[k : k + 1], free.shape)
         allowed = mask.ravel()
         rank = jnp.floor(uniforms[k] * allowed.sum()).astype(jnp.int32)
         flat = jnp.argmax(jnp.cumsum(allowed) > rank)
@@ -56,8 +57,13 @@ def reset_state(config: TaxiConfig, key: jax.Array, params: EnvParams) -> EnvSta
     free = ~params.blocked
     taxi_distinct = config.distinct_taxi_starts | jnp.any(params.can_collide)
     taxi_cell = place_entities(taxi_uniforms, free, params.taxi_start, taxi_distinct)
+    # A random start stays off the passenger's pinned destination (they must differ).
     start = place_entities(
-        start_uniforms, free, params.passenger_start, config.distinct_passenger_starts
+        start_uniforms,
+        free,
+        params.passenger_start,
+        config.distinct_passenger_starts,
+        avoid=None if config.pickup_only else params.passenger_destination,
     )
     if config.pickup_only:
         destination = jnp.full_like(start, -1)
