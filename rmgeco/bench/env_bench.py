@@ -15,7 +15,11 @@ import numpy as np
 
 from rmgeco.env import AutoReset, EnvParams, MultiTaxi, make_env
 
-GRID_NAVIGATION: dict[str, Any] = {"domain_map": "SMALL_4X4_RMGECO", "pickup_only": True, "max_steps": 100}
+GRID_NAVIGATION: dict[str, Any] = {
+    "domain_map": "SMALL_4X4_RMGECO",
+    "pickup_only": True,
+    "max_steps": 100,
+}
 ORIGINAL_STEPS_PER_S = 25_000
 """The original environment (one env, Python), as measured on this machine before rmgeco."""
 
