@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import sys
 
 import tyro
@@ -37,6 +38,8 @@ def _bench(args: list[str]) -> int:
             "usage: rmgeco bench env [--json] [options]; `rmgeco bench env --help`", file=sys.stderr
         )
         return 2
+    # Split the batch over one XLA host device per core; the flag must precede JAX's start.
+    os.environ.setdefault("XLA_FLAGS", f"--xla_force_host_platform_device_count={os.cpu_count()}")
     from rmgeco.bench.env_bench import EnvBenchConfig, check_sizes, run_env_bench
 
     as_json = "--json" in args

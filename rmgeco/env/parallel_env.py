@@ -10,7 +10,7 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
-from rmgeco.env.gym_env import (
+from rmgeco.env.bridge import (
     RENDER_FPS,
     RENDER_MODES,
     HostObservation,

@@ -13,8 +13,7 @@ from gymnasium import spaces
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
-from rmgeco.env.config import EnvParams
-from rmgeco.env.gym_env import (
+from rmgeco.env.bridge import (
     RENDER_FPS,
     RENDER_MODES,
     HostObservation,
@@ -29,7 +28,8 @@ from rmgeco.env.gym_env import (
     split_raw,
     taxi_options,
 )
-from rmgeco.env.gym_env import observation_space as taxi_observation_space
+from rmgeco.env.bridge import observation_space as taxi_observation_space
+from rmgeco.env.config import EnvParams
 from rmgeco.env.multi_taxi import AutoReset, MultiTaxi, make_env
 
 
