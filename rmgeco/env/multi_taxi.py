@@ -10,10 +10,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from rmgeco.env.build import build
 from rmgeco.env.config import EVENT_NAMES, EnvParams, TaxiConfig
 from rmgeco.env.dynamics import step_state
 from rmgeco.env.observe import observation_meanings, observe
-from rmgeco.env.options import TaxiOptions, build
+from rmgeco.env.options import TaxiOptions
 from rmgeco.env.render import render_ansi, render_rgb
 from rmgeco.env.reset import reset_state
 from rmgeco.env.state import EnvState

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+from rmgeco.env.build import build
 from rmgeco.env.config import (
     DEFAULT_REWARDS,
     EVENT_NAMES,
@@ -16,7 +17,7 @@ from rmgeco.env.config import (
     ObservationType,
 )
 from rmgeco.env.maps import STATION_F, STATION_G
-from rmgeco.env.options import TaxiOptions, build
+from rmgeco.env.options import TaxiOptions
 
 SMALL = "SMALL_4X4_RMGECO"
 
