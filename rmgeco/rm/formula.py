@@ -54,7 +54,8 @@ class And:
     operands: tuple[Formula, ...]
 
     def __str__(self) -> str:
-        return " & ".join(f"({o})" if isinstance(o, Or) else str(o) for o in self.operands)
+        # Nested And/Or keep their parentheses, so that str() re-parses to an equal formula.
+        return " & ".join(f"({o})" if isinstance(o, And | Or) else str(o) for o in self.operands)
 
 
 @dataclass(frozen=True)
@@ -62,7 +63,7 @@ class Or:
     operands: tuple[Formula, ...]
 
     def __str__(self) -> str:
-        return " | ".join(str(o) for o in self.operands)
+        return " | ".join(f"({o})" if isinstance(o, Or) else str(o) for o in self.operands)
 
 
 Formula = Const | Prop | Not | And | Or

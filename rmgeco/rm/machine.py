@@ -13,7 +13,8 @@ import warnings
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
-from rmgeco.rm.formula import Formula, can_hold_together, evaluate, parse, propositions
+from rmgeco.rm.formula import Formula, can_hold_together, evaluate, parse
+from rmgeco.rm.formula import propositions as propositions_of
 
 
 class RewardMachineError(ValueError):
@@ -78,20 +79,23 @@ class RewardMachine:
     ) -> RewardMachine:
         """A machine from ``(source, target, formula, reward)`` tuples; formulas may be text.
 
-        The alphabet defaults to every proposition the formulas mention, sorted; the number of
-        states to one more than the largest state index used.
+        The alphabet defaults to every proposition the formulas (edges' and states') mention,
+        sorted; the number of states to one more than the largest state index used.
         """
         parsed = tuple(
             Edge(int(u), int(v), parse(f) if isinstance(f, str) else f, float(r))
             for u, v, f, r in edges
         )
         terminals = frozenset(int(t) for t in terminals)
+        where = tuple(parse(f) if isinstance(f, str) else f for f in state_formulas)
         if propositions is None:
-            propositions = sorted(frozenset().union(*(_props(e) for e in parsed)))
+            mentioned = [
+                propositions_of(f) for f in (*(e.formula for e in parsed), *where) if f is not None
+            ]
+            propositions = sorted(frozenset().union(*mentioned))
         if num_states is None:
             used = [initial, *terminals, *(e.source for e in parsed), *(e.target for e in parsed)]
             num_states = max(used) + 1
-        where = tuple(parse(f) if isinstance(f, str) else f for f in state_formulas)
         return cls(
             num_states,
             initial,
@@ -188,7 +192,7 @@ class RewardMachine:
 
 
 def _props(edge: Edge) -> frozenset[str]:
-    return propositions(edge.formula)
+    return propositions_of(edge.formula)
 
 
 def _validate(machine: RewardMachine) -> None:
@@ -210,6 +214,15 @@ def _validate(machine: RewardMachine) -> None:
             f"state_formulas: {len(machine.state_formulas)} formulas for {n} states"
         )
     alphabet = set(machine.propositions)
+    if len(alphabet) != len(machine.propositions):
+        repeated = sorted({p for p in machine.propositions if machine.propositions.count(p) > 1})
+        raise RewardMachineError(f"propositions {repeated} appear more than once in the alphabet")
+    for state, formula in enumerate(machine.state_formulas):
+        unknown_props = propositions_of(formula) - alphabet if formula is not None else set()
+        if unknown_props:
+            raise RewardMachineError(
+                f"state_formulas[{state}] '{formula}': propositions {sorted(unknown_props)} are not in the alphabet {sorted(alphabet)}"
+            )
     for edge in machine.edges:
         for state in (edge.source, edge.target):
             if not 0 <= state < n:
