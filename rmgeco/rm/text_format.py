@@ -1,0 +1,259 @@
+"""The reward_machines text format of reward machines.
+
+Text format (the reward_machines project of Toro Icarte et al.), one item per line::
+
+    0      # initial state
+    [3]    # terminal states
+    (0, 0, '!a', 0)
+    (0, 1, 'a & !b', ConstantRewardFunction(1))
+
+Blank lines and ``#`` comments are allowed; a reward is a number or
+``ConstantRewardFunction(number)``. Lines are read by a small tokenizer, never ``eval``.
+That project's loader keeps one edge per state pair and merges terminal states; here several
+edges per pair and several distinct terminals are kept. Fields the format has no place for
+(an alphabet other than the sorted mentioned propositions, extra states, state names, the
+no-match policy, state formulas) go on one ``# rmgeco: {json}`` comment line, written only
+when needed, so a plain machine's file stays readable by that project (with
+``wrap_rewards=True``: its loader needs ``ConstantRewardFunction``; its evaluator also
+needs DNF formulas over single-letter propositions).
+
+Round trips are exact for formulas as :func:`rmgeco.rm.formula.parse` makes them.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from rmgeco.rm.formula import Formula, FormulaError, parse, propositions
+from rmgeco.rm.json_format import (
+    OPTIONAL_KEYS,
+    RewardMachineFormatError,
+    optional_fields,
+    reward_text,
+)
+from rmgeco.rm.machine import NoMatch, RewardMachine, RewardMachineError
+
+_META_PREFIX = "# rmgeco:"
+_META_KEYS = OPTIONAL_KEYS
+
+
+# ---------------------------------------------------------------- text: tokens and lines
+
+
+@dataclass(frozen=True)
+class _Token:
+    kind: str  # "number", "string", "name", "punct" or "end"
+    text: str
+    column: int  # 1-based
+
+
+_TOKEN = re.compile(
+    r"""(?P<space>\s+)
+    |(?P<comment>\#.*)
+    |(?P<number>[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?)
+    |(?P<string>'[^'\n]*'|"[^"\n]*")
+    |(?P<name>[A-Za-z_]\w*)
+    |(?P<punct>[()\[\],])""",
+    re.VERBOSE,
+)
+
+
+class _Line:
+    """One line's tokens, consumed left to right; errors name the line and column."""
+
+    def __init__(self, text: str, number: int, source: str) -> None:
+        self.line_number, self.source, self.index = number, source, 0
+        self.tokens = self._tokenize(text)
+
+    def fail(self, problem: str, column: int) -> RewardMachineFormatError:
+        return RewardMachineFormatError(problem, self.source, self.line_number, column)
+
+    def _tokenize(self, text: str) -> list[_Token]:
+        tokens, position = [], 0
+        while position < len(text):
+            match = _TOKEN.match(text, position)
+            if match is None:
+                char = text[position]
+                problem = "unclosed quote" if char in "'\"" else f"unexpected character {char!r}"
+                raise self.fail(problem, position + 1)
+            if match.lastgroup not in ("space", "comment"):
+                tokens.append(_Token(str(match.lastgroup), match.group(), position + 1))
+            position = match.end()
+        return [*tokens, _Token("end", "", len(text) + 1)]
+
+    def peek(self) -> _Token:
+        return self.tokens[self.index]
+
+    def take(self, accept: Callable[[_Token], bool], expected: str) -> _Token:
+        token = self.peek()
+        if not accept(token):
+            found = "the end of the line" if token.kind == "end" else repr(token.text)
+            raise self.fail(f"expected {expected}, found {found}", token.column)
+        self.index += 1
+        return token
+
+    def punct(self, char: str, expected: str = "") -> None:
+        self.take(lambda t: t.text == char and t.kind == "punct", expected or f"{char!r}")
+
+    def integer(self, what: str) -> int:
+        return int(self.take(lambda t: t.kind == "number" and t.text.isdigit(), what).text)
+
+    def number(self, what: str) -> float:
+        return float(self.take(lambda t: t.kind == "number", what).text)
+
+    def end(self) -> None:
+        self.take(lambda t: t.kind == "end", "the end of the line")
+
+
+def _terminals(line: _Line) -> list[int]:
+    """``[3]``, ``[3, 4]`` or ``[]``."""
+    line.punct("[", "the list of terminal states such as [3]")
+    states = []
+    while line.peek().text != "]":
+        states.append(line.integer("a terminal state (an integer) or ']'"))
+        if line.peek().text != "]":
+            line.punct(",", "',' or ']'")
+    line.punct("]")
+    return states
+
+
+def _reward(line: _Line) -> float:
+    """A number or ``ConstantRewardFunction(number)``."""
+    if line.peek().kind == "name":
+        line.take(
+            lambda t: t.text == "ConstantRewardFunction",
+            "the reward (a number or ConstantRewardFunction(number))",
+        )
+        line.punct("(")
+        reward = line.number("the constant reward (a number)")
+        line.punct(")")
+        return reward
+    return line.number("the reward (a number or ConstantRewardFunction(number))")
+
+
+def _edge(line: _Line) -> tuple[int, int, Formula, float]:
+    """``(source, target, 'formula', reward)``."""
+    line.punct("(", "an edge such as (0, 1, 'a & !b', 1)")
+    source = line.integer("the source state (an integer)")
+    line.punct(",", "',' after the source state")
+    target = line.integer("the target state (an integer)")
+    line.punct(",", "',' after the target state")
+    quoted = line.take(lambda t: t.kind == "string", "the formula in quotes")
+    try:
+        formula = parse(quoted.text[1:-1])
+    except FormulaError as error:
+        raise line.fail(
+            f"formula {quoted.text}: {error.problem}", quoted.column + 1 + error.position
+        ) from error
+    line.punct(",", "',' after the formula")
+    reward = _reward(line)
+    line.punct(")", "')' closing the edge")
+    line.end()
+    return source, target, formula, reward
+
+
+def _meta(text: str, number: int, source: str) -> dict[str, Any]:
+    try:
+        meta = json.loads(text[len(_META_PREFIX) :])
+    except json.JSONDecodeError as error:
+        raise RewardMachineFormatError(
+            f"bad JSON after '{_META_PREFIX}': {error.msg}", source, number
+        ) from error
+    if not isinstance(meta, dict):
+        raise RewardMachineFormatError(
+            f"expected a JSON object after '{_META_PREFIX}'", source, number
+        )
+    unknown = sorted(set(meta) - set(_META_KEYS))
+    if unknown:
+        raise RewardMachineFormatError(
+            f"unknown fields {unknown}; known: {list(_META_KEYS)}", source, number
+        )
+    return meta
+
+
+# ---------------------------------------------------------------- text: read and write
+
+
+def read_text(text: str, *, source: str = "", skip_terminal_edges: bool = False) -> RewardMachine:
+    """A machine from the text format (see the module docstring).
+
+    ``source`` (a file name) prefixes error messages. Edges out of a terminal state are an
+    error unless ``skip_terminal_edges`` (the reward_machines loader silently ignores them).
+    Raises :class:`RewardMachineFormatError` naming the line and what was expected.
+    """
+    header: list[Any] = []
+    edges: list[tuple[int, int, Formula, float]] = []
+    meta: dict[str, Any] = {}
+    for number, raw in enumerate(text.splitlines(), start=1):
+        if raw.strip().startswith(_META_PREFIX):
+            meta.update(_meta(raw.strip(), number, source))
+            continue
+        line = _Line(raw, number, source)
+        if line.peek().kind == "end":
+            continue  # blank or comment
+        if not header:
+            header.append(line.integer("the initial state (an integer)"))
+            line.end()
+        elif len(header) == 1:
+            header.append(_terminals(line))
+            line.end()
+        else:
+            edge = _edge(line)
+            if edge[0] in header[1] and not skip_terminal_edges:
+                raise line.fail(
+                    f"the edge leaves the terminal state {edge[0]} (pass skip_terminal_edges=True to ignore such edges)",
+                    1,
+                )
+            if edge[0] not in header[1]:
+                edges.append(edge)
+    if len(header) < 2:
+        missing = "the initial state" if not header else "the list of terminal states"
+        raise RewardMachineFormatError(f"the text ends before {missing}", source)
+    try:
+        return RewardMachine.build(edges, initial=header[0], terminals=header[1], **meta)
+    except (RewardMachineError, FormulaError, ValueError, TypeError) as error:
+        raise RewardMachineFormatError(str(error), source) from error
+
+
+def write_text(machine: RewardMachine, *, wrap_rewards: bool = False) -> str:
+    """The machine in the text format; :func:`read_text` gives back an equal machine.
+
+    Formulas are written without spaces (the reward_machines evaluator splits on ``|`` and
+    ``&`` and would keep spaces); ``wrap_rewards`` writes ``ConstantRewardFunction(r)``.
+    """
+    lines = []
+    meta = _text_meta(machine)
+    if meta:
+        lines.append(f"{_META_PREFIX} {json.dumps(meta)}")
+    lines.append(f"{machine.initial}  # initial state")
+    lines.append(f"[{', '.join(str(t) for t in sorted(machine.terminals))}]  # terminal states")
+    for edge in machine.edges:
+        reward = reward_text(edge)
+        reward = f"ConstantRewardFunction({reward})" if wrap_rewards else reward
+        formula = str(edge.formula).replace(" ", "")
+        lines.append(f"({edge.source},{edge.target},'{formula}',{reward})")
+    return "\n".join(lines) + "\n"
+
+
+def _text_meta(machine: RewardMachine) -> dict[str, Any]:
+    """The fields that :func:`read_text` would not infer from the rest of the text."""
+    formulas = [e.formula for e in machine.edges] + [
+        f for f in machine.state_formulas if f is not None
+    ]
+    used = [machine.initial, *machine.terminals]
+    used += [s for e in machine.edges for s in (e.source, e.target)]
+    fields = optional_fields(machine)
+    meta = {
+        "num_states": machine.num_states if machine.num_states != max(used) + 1 else None,
+        "propositions": fields["propositions"]
+        if list(machine.propositions) != sorted(frozenset().union(*map(propositions, formulas)))
+        else None,
+        "state_names": fields["state_names"] or None,
+        "no_match": fields["no_match"] if machine.no_match != NoMatch.ERROR else None,
+        "state_formulas": fields["state_formulas"] or None,
+    }
+    return {key: value for key, value in meta.items() if value is not None}
