@@ -1,4 +1,4 @@
-"""The ``rmgeco`` command: ``rmgeco play | bench env | demo``; ``rmgeco COMMAND --help``."""
+"""The ``rmgeco`` command: ``rmgeco play | bench env | demo | rm show | contexts sample``."""
 
 from __future__ import annotations
 
@@ -12,6 +12,8 @@ COMMANDS = {
     "play": "drive a taxi from the keyboard on any named map",
     "bench": "throughput benchmarks: `rmgeco bench env [--json]`",
     "demo": "a scripted episode on the paper's 4x4 map, printed with its return",
+    "rm": "reward machines: `rmgeco rm show --setting gn --sector-size 2 [--out rm.png]`",
+    "contexts": "context sets: `rmgeco contexts sample --space obstacles --out contexts.json`",
 }
 
 
@@ -61,6 +63,41 @@ def _bench(args: list[str]) -> int:
     return 0
 
 
+def _rm(args: list[str]) -> int:
+    if not args or args[0] != "show":
+        print("usage: rmgeco rm show [options]; `rmgeco rm show --help`", file=sys.stderr)
+        return 2
+    from rmgeco.commands.rm_show import RMShowConfig, show
+
+    config = tyro.cli(
+        RMShowConfig,
+        args=args[1:],
+        prog="rmgeco rm show",
+        description="Print a task's reward machine and draw it.",
+    )
+    print(show(config))
+    return 0
+
+
+def _contexts(args: list[str]) -> int:
+    if not args or args[0] != "sample":
+        print(
+            "usage: rmgeco contexts sample [options]; `rmgeco contexts sample --help`",
+            file=sys.stderr,
+        )
+        return 2
+    from rmgeco.commands.contexts_sample import ContextsSampleConfig, sample
+
+    config = tyro.cli(
+        ContextsSampleConfig,
+        args=args[1:],
+        prog="rmgeco contexts sample",
+        description="Draw source and target contexts and save them as JSON.",
+    )
+    print(sample(config)[1])
+    return 0
+
+
 def _demo(args: list[str]) -> int:
     from rmgeco.demo import scripted_episode
 
@@ -75,11 +112,17 @@ def main(argv: list[str] | None = None) -> int:
         print(_usage())
         return 0
     command, rest = args[0], args[1:]
-    handlers = {"play": _play, "bench": _bench, "demo": _demo}
+    handlers = {"play": _play, "bench": _bench, "demo": _demo, "rm": _rm, "contexts": _contexts}
     if command not in handlers:
         print(f"unknown command {command!r}\n{_usage()}", file=sys.stderr)
         return 2
-    return handlers[command](rest)
+    try:
+        return handlers[command](rest)
+    except (ValueError, KeyError) as error:
+        # Bad input gets its message, not a traceback.
+        message = error.args[0] if isinstance(error, KeyError) and error.args else error
+        print(f"rmgeco {command}: error: {message}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

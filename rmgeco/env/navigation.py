@@ -17,6 +17,7 @@ MOVES = (ActionKind.SOUTH, ActionKind.NORTH, ActionKind.EAST, ActionKind.WEST)
 def move_table(params: EnvParams) -> np.ndarray:
     """int[R, C, 4, 2]: the cell each move (south, north, east, west) leads to; a blocked
     move leads back to the cell itself. X cells get their own cell everywhere."""
+    params = jax.tree.map(jnp.asarray, params)  # numpy leaves (host copies) work too
     num_rows, num_cols = params.blocked.shape
     rows, cols = np.mgrid[0:num_rows, 0:num_cols]
     cells = jnp.asarray(np.stack([rows, cols], axis=-1).reshape(-1, 2), dtype=jnp.int32)

@@ -1,0 +1,41 @@
+"""``rmgeco rm show`` and ``rmgeco contexts sample``."""
+
+from __future__ import annotations
+
+from rmgeco.cli import main
+from rmgeco.tasks.contexts import ContextSet
+
+
+def test_rm_show_prints_the_grid_navigation_machine(capsys, tmp_path):
+    picture = tmp_path / "rm.png"
+    args = ["rm", "show", "--setting", "gn", "--context-space", "obstacles", "--seed", "0"]
+    assert main([*args, "--sector-size", "2", "--index", "1", "--out", str(picture)]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("6 states")  # 4 sectors, on_passenger, picked_up
+    assert "on_passenger -> picked_up  [picked_up]  reward 1  shaped +0.000" in out
+    assert picture.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert main([*args, "--sector-size", "whole"]) == 0
+    assert capsys.readouterr().out.startswith("3 states")
+
+
+def test_rm_show_rejects_a_bad_sector_size(capsys):
+    assert main(["rm", "show", "--sector-size", "x"]) == 2
+    assert "sector size 'x'" in capsys.readouterr().err
+
+
+def test_contexts_sample_writes_a_set_that_loads_back(capsys, tmp_path):
+    out = tmp_path / "sets" / "contexts.json"
+    args = ["contexts", "sample", "--space", "fixed-entities", "--num-source", "3"]
+    assert main([*args, "--seed", "4", "--out", str(out)]) == 0
+    assert "3 source and 1 target contexts" in capsys.readouterr().out
+    loaded = ContextSet.load(out)
+    assert len(loaded.source) == 3 and len(loaded.target) == 1
+    described = [c.description for c in (*loaded.source, *loaded.target)]
+    assert len({str(d) for d in described}) == 4  # all distinct, target disjoint
+
+
+def test_contexts_sample_refuses_an_impossible_request(capsys, tmp_path):
+    # Grid Navigation on the 4x4 map has 16 passenger cells: 20 distinct contexts do not exist.
+    args = ["contexts", "sample", "--space", "fixed-entities", "--num-source", "20"]
+    assert main([*args, "--out", str(tmp_path / "c.json")]) == 2
+    assert "16" in capsys.readouterr().err
