@@ -1,0 +1,95 @@
+"""DQN hyperparameters and the two presets, ``paper`` and ``default``.
+
+``PAPER`` holds the original experiment code's values exactly (Stable-Baselines3 1.6 DQN, as
+listed in ``reference/original-facts.md``). ``DEFAULT`` is the preset that learns. It differs
+from ``PAPER`` in four fields, each for a measured reason (issue 4, "Q-network and DQN"):
+
+- ``reward_scale`` 0.01 instead of 1.0. With the environment's raw rewards (-1 a step, +100
+  on success) under the Huber loss, the rare +99 TD error gets the gradient of an ordinary
+  step (Huber's gradient is capped at 1), so every action's Q-value sinks towards -100 and
+  neither SB3 (30,000 steps) nor a JAX port (300,000 steps) learned Grid Navigation on the
+  4x4 map. Rewards divided by 100 reached 0.97 greedy success.
+- ``bootstrap_on_truncation`` True instead of False. The original environment reported
+  running out of ``max_steps`` as termination, so timeouts were not bootstrapped; with
+  Gymnasium semantics (timeout = truncation, bootstrapped) and the reward scale, every seed
+  reached 1.00 greedy success.
+- ``learning_rate`` 5e-4 instead of 1e-4: with the two changes above it reached a mean greedy
+  success of 0.9 at about 35,000 steps and every seed by 60,000.
+- ``buffer_size`` 50,000 instead of 1,000,000: the buffer lives in device memory once per seed
+  (``vmap`` over seeds), and 50,000 transitions already exceed a 4x4 run's useful history.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Literal
+
+EncoderKind = Literal["mlp", "cnn", "mixed"]
+LossKind = Literal["huber", "l2"]
+
+
+@dataclass(frozen=True)
+class DQNConfig:
+    """Hyperparameters of the DQN agent and its Q-network (static: hashable, jit-safe)."""
+
+    learning_rate: float = 5e-4
+    """Adam step size."""
+    batch_size: int = 32
+    """Transitions sampled from the replay buffer per gradient step."""
+    gamma: float = 0.99
+    """Discount factor of the TD target."""
+    epsilon_start: float = 1.0
+    """Exploration rate at step 0 (epsilon-greedy)."""
+    epsilon_end: float = 0.05
+    """Exploration rate after the decay, kept until the end."""
+    epsilon_decay_steps: int = 50_000
+    """Environment steps over which epsilon falls linearly from start to end."""
+    target_update_interval: int = 500
+    """Environment steps between copies of the online parameters to the target (as SB3)."""
+    train_interval: int = 4
+    """Environment steps between gradient steps (one gradient step each time)."""
+    learning_starts: int = 0
+    """Environment steps collected before the first gradient step."""
+    buffer_size: int = 50_000
+    """Replay buffer capacity in transitions (per seed)."""
+    loss: LossKind = "huber"
+    """TD loss: 'huber' (delta 1, SB3's smooth L1) or 'l2' (half squared error)."""
+    max_grad_norm: float = 10.0
+    """Gradients are clipped to this global norm before Adam."""
+    double_dqn: bool = False
+    """Double DQN: the online network picks the next action, the target network values it."""
+    dueling: bool = False
+    """Dueling head: Q = V + A - mean(A)."""
+    reward_scale: float = 0.01
+    """Rewards are multiplied by this for learning only (evaluation reports raw returns)."""
+    bootstrap_on_truncation: bool = True
+    """Bootstrap the TD target through truncation (timeouts); False treats them as terminal."""
+    freeze_embedding: bool = False
+    """GECO-frozen: keep the context-embedding (GNN) parameters fixed; train only the Q-net."""
+    obs_hidden: tuple[int, ...] = (32, 32, 32)
+    """Layer widths of the observation encoder's MLP (the last is the feature size)."""
+    q_hidden: tuple[int, ...] = (64, 64)
+    """Hidden layer widths of the Q head."""
+    encoder: EncoderKind = "mlp"
+    """Observation encoder: 'mlp' (symbolic), 'cnn' (uint8 images) or 'mixed' (both)."""
+
+
+DEFAULT = DQNConfig()
+PAPER = dataclasses.replace(
+    DEFAULT,
+    learning_rate=1e-4,
+    buffer_size=1_000_000,
+    reward_scale=1.0,
+    bootstrap_on_truncation=False,
+)
+PRESETS: dict[str, DQNConfig] = {"default": DEFAULT, "paper": PAPER}
+
+
+def preset(name: str) -> DQNConfig:
+    """The named preset ('default' or 'paper'); ValueError naming the allowed names otherwise."""
+    try:
+        return PRESETS[name]
+    except KeyError:
+        allowed = ", ".join(sorted(PRESETS))
+        raise ValueError(f"unknown DQN preset {name!r}; allowed: {allowed}") from None

@@ -1,0 +1,24 @@
+"""Neural networks on arrays: graph encoders for reward machines (:mod:`rmgeco.nn.gnn`) and
+the Q-networks (:mod:`rmgeco.nn.networks`, imported from there)."""
+
+from rmgeco.nn.gnn import (
+    Edges,
+    GATLayer,
+    GATv2Layer,
+    GINELayer,
+    RMEncoder,
+    gather_readout,
+    masked_mean,
+    readout,
+)
+
+__all__ = [
+    "Edges",
+    "GATLayer",
+    "GATv2Layer",
+    "GINELayer",
+    "RMEncoder",
+    "gather_readout",
+    "masked_mean",
+    "readout",
+]

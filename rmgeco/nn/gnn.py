@@ -1,0 +1,495 @@
+"""Message passing on dense padded graphs with edge features: GAT, GATv2, GINE, and the encoder.
+
+Every function here works on one :class:`rmgeco.rm.graph.RMGraph` (``node_features[N, F]``,
+``edge_features[M, Fe]``, ...) or on a stack of them (any leading batch axes, as made by
+:func:`rmgeco.rm.graph.stack_graphs`): no ``vmap`` is needed. Edges are directed: messages
+flow from ``senders`` to ``receivers``.
+
+Masking. Padded edges (``edge_mask`` False; they join node 0 to node 0) get weight 0 in every
+sum, are left out of every max and get no attention. Padded nodes (``node_mask`` False) are
+the endpoints of no real edge, so they cannot reach a real node; the encoder also zeroes their
+rows after every layer, so they never count in a mean either.
+
+Backends. Two interchangeable ways do the per-edge gathers (``x[senders]``) and per-receiver
+sums and maxes: ``"segment"``, indexing and ``jax.ops.segment_sum`` / ``segment_max`` over
+receivers (``num_segments`` = batch x N), and ``"incidence"``, one-hot ``[M, N]`` incidence
+matrices, with attention as a dense ``[N, N]`` matrix. ``"segment"`` is the default: it was
+the faster forward + backward on CPU for RM-sized graphs (``docs/gnn.md`` has the timings).
+
+Why heads are a Python loop: XLA's CPU reductions are about ten times slower on an array with
+a size-1 axis (measured with jax 0.10: summing ``[10, 80, 1, 32]`` over its last axis takes
+~100 us, ``[10, 80, 32]`` ~10 us), and every broadcast over a ``heads`` axis of size 1 becomes
+such a reduction in the backward pass. So per-head arrays have no heads axis at all.
+
+Once per batch. The GNN runs once per batch over a bank's graphs (``encode_nodes`` on the
+stacked bank gives ``[R, N, D]``), and each sample then gathers its rows by
+``(rm id, state)`` with :func:`gather_readout`, rather than running the GNN once per sample.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+import flax.linen as nn
+import jax
+import jax.numpy as jnp
+
+from rmgeco.rm.graph import RMGraph
+
+Array = jax.Array
+ArrayLike = jax.typing.ArrayLike
+Dropout = Callable[[Array], Array]
+BACKENDS = ("segment", "incidence")
+LAYERS = ("gat", "gatv2", "gine")
+READOUTS = ("current", "mean", "both")
+EDGE_FEATURES_IN = ("first", "all", "none")
+_SOFTMAX_EPS = 1e-16  # as torch_geometric.utils.softmax: a node with no in-edges gets 0
+_glorot = nn.initializers.glorot_uniform()
+_LETTERS = "abcdefgh"  # einsum names for trailing axes
+
+
+def _check(name: str, value: str, allowed: tuple[str, ...]) -> None:
+    if value not in allowed:
+        raise ValueError(f"{name} {value!r}; allowed: {', '.join(map(repr, allowed))}")
+
+
+@dataclass(frozen=True)
+class Edges:
+    """A graph's (or a batch's) edges with the gathers and scatters message passing needs.
+
+    Shapes: ``senders``, ``receivers``, ``mask`` (float 0/1) are ``[..., M]``; ``features``
+    ``[..., M, Fe]`` or None (layers then use no edge features); ``node_mask`` ``[..., N]``.
+    Node arrays passed in are ``[..., N, *rest]``, edge arrays ``[..., M, *rest]``.
+    """
+
+    senders: Array
+    receivers: Array
+    mask: Array
+    features: Array | None
+    node_mask: Array
+    backend: str = "segment"
+    has_self_loops: bool = False
+
+    @classmethod
+    def from_graph(cls, graph: RMGraph, backend: str = "segment") -> Edges:
+        """The graph's edges (batched when the graph is)."""
+        _check("backend", backend, BACKENDS)
+        return cls(
+            senders=jnp.asarray(graph.senders, jnp.int32),
+            receivers=jnp.asarray(graph.receivers, jnp.int32),
+            mask=jnp.asarray(graph.edge_mask, jnp.float32),
+            features=jnp.asarray(graph.edge_features, jnp.float32),
+            node_mask=jnp.asarray(graph.node_mask, jnp.bool_),
+            backend=backend,
+        )
+
+    @property
+    def num_nodes(self) -> int:
+        return int(self.node_mask.shape[-1])
+
+    @property
+    def _lead(self) -> tuple[int, ...]:
+        return tuple(self.mask.shape[:-1])
+
+    def without_features(self) -> Edges:
+        """The same edges for a layer that uses no edge features."""
+        return replace(self, features=None)
+
+    def with_self_loops(self) -> Edges:
+        """PyG's ``add_self_loops=True``: drop the graph's own self-loops, add one per real
+        node whose feature is the mean of the node's other incoming edges' features (0 for
+        none: PyG's ``fill_value="mean"``). Returns ``self`` if that was done already."""
+        if self.has_self_loops:
+            return self
+        keep = self.mask * (self.senders != self.receivers)
+        loops = jnp.broadcast_to(jnp.arange(self.num_nodes, dtype=jnp.int32), self.node_mask.shape)
+        features = None
+        if self.features is not None:
+            kept = replace(self, mask=keep)
+            count = kept.aggregate(keep)
+            fill = kept.aggregate(self.features) / jnp.maximum(count, 1.0)[..., None]
+            features = jnp.concatenate([self.features, fill], axis=-2)
+        return replace(
+            self,
+            senders=jnp.concatenate([self.senders, loops], axis=-1),
+            receivers=jnp.concatenate([self.receivers, loops], axis=-1),
+            mask=jnp.concatenate([keep, self.node_mask.astype(jnp.float32)], axis=-1),
+            features=features,
+            has_self_loops=True,
+        )
+
+    def source(self, x: Array) -> Array:
+        """``x[senders]``: ``[..., N, *rest] -> [..., M, *rest]``."""
+        return self._gather(x, self.senders)
+
+    def target(self, x: Array) -> Array:
+        """``x[receivers]``: ``[..., N, *rest] -> [..., M, *rest]``."""
+        return self._gather(x, self.receivers)
+
+    def aggregate(self, messages: Array) -> Array:
+        """Sum of the real edges' messages per receiver: ``[..., M, *rest] -> [..., N, *rest]``."""
+        rest = messages.shape[len(self._lead) + 1 :]
+        messages = messages * self._expand(self.mask, rest)
+        if self.backend == "incidence":
+            axes = _LETTERS[: len(rest)]
+            return jnp.einsum(
+                f"...mn,...m{axes}->...n{axes}", self._one_hot(self.receivers), messages
+            )
+        rows = jax.ops.segment_sum(
+            messages.reshape(-1, *rest), self._flat(self.receivers), self._size
+        )
+        return rows.reshape(*self._lead, self.num_nodes, *rest)
+
+    def segment_max(self, values: Array) -> Array:
+        """Max over each receiver's real incoming edges, 0 where there is none."""
+        rest = values.shape[len(self._lead) + 1 :]
+        real = self._expand(self.mask, rest) > 0
+        if self.backend == "incidence":
+            incoming = self._expand(self._incoming(), rest)
+            grid = jnp.where(incoming, jnp.expand_dims(values, len(self._lead) + 1), -jnp.inf)
+            out = grid.max(axis=len(self._lead))
+        else:
+            masked = jnp.where(real, values, -jnp.inf).reshape(-1, *rest)
+            out = jax.ops.segment_max(masked, self._flat(self.receivers), self._size)
+            out = out.reshape(*self._lead, self.num_nodes, *rest)
+        return jnp.where(jnp.isfinite(out), out, 0.0)
+
+    def softmax(self, logits: Array) -> Array:
+        """Softmax of per-edge ``logits`` over each receiver's real incoming edges (PyG's
+        ``softmax(alpha, index)``); masked edges get 0."""
+        weights = self._shifted_exp(logits)
+        return weights / (self.target(self.aggregate(weights)) + _SOFTMAX_EPS)
+
+    def attend(self, logits: Array, values: Array, dropout: Dropout | None = None) -> Array:
+        """``out_i = sum_j dropout(alpha_ij) values_j``, ``alpha = softmax(logits)`` over the
+        real edges ``j -> i``: logits ``[..., M]``, node values ``[..., N, C]`` -> ``[..., N, C]``.
+
+        Computed as ``sum_j dropout(w_ij) v_j / (sum_j w_ij + eps)`` with ``w = exp(logit -
+        max)``: PyG's result (dropout is a per-edge scale) with no per-edge normalisation to
+        gather. Incidence backend: the weights fill a receiver x edge grid that, times the
+        sender incidence, is an ``[N, N]`` attention matrix on the node values."""
+        dropout = dropout or (lambda w: w)
+        if self.backend == "segment":
+            weights = self._shifted_exp(logits)
+            out = self.aggregate(dropout(weights)[..., None] * self.source(values))
+            return out / (self.aggregate(weights) + _SOFTMAX_EPS)[..., None]
+        incoming = self._incoming()
+        grid = jnp.where(incoming, logits[..., None], -jnp.inf)  # [..., M, N]
+        top = jax.lax.stop_gradient(grid.max(axis=-2, keepdims=True))
+        top = jnp.where(jnp.isfinite(top), top, 0.0)
+        weights = jnp.where(incoming, jnp.exp(jnp.where(incoming, grid - top, 0.0)), 0.0)
+        attention = jnp.einsum("...mn,...mj->...nj", dropout(weights), self._one_hot(self.senders))
+        return (attention @ values) / (weights.sum(axis=-2) + _SOFTMAX_EPS)[..., None]
+
+    def _shifted_exp(self, logits: Array) -> Array:
+        """``exp(logit - the receiver's max logit)`` on real edges (at most 1), 0 on masked."""
+        # The max only keeps exp() in range; it cancels out, so it needs no gradient.
+        top = jax.lax.stop_gradient(self.segment_max(logits))
+        real = self._expand(self.mask, logits.shape[len(self._lead) + 1 :]) > 0
+        # Masked edges' logits are arbitrary: zero them before exp() so they cannot overflow.
+        return jnp.where(real, jnp.exp(jnp.where(real, logits - self.target(top), 0.0)), 0.0)
+
+    def _gather(self, x: Array, index: Array) -> Array:
+        rest = x.shape[len(self._lead) + 1 :]
+        if self.backend == "incidence":
+            axes = _LETTERS[: len(rest)]
+            return jnp.einsum(f"...mn,...n{axes}->...m{axes}", self._one_hot(index), x)
+        return x.reshape(-1, *rest)[self._flat(index)].reshape(*index.shape, *rest)
+
+    def _expand(self, edge_array: Array, rest: tuple[int, ...]) -> Array:
+        return edge_array.reshape(*edge_array.shape, *(1,) * len(rest))
+
+    def _one_hot(self, index: Array) -> Array:
+        return jax.nn.one_hot(index, self.num_nodes, dtype=jnp.float32)
+
+    def _incoming(self) -> Array:
+        """``[..., M, N]``: True where the edge is real and enters the node."""
+        return (self._one_hot(self.receivers) * self.mask[..., None]) > 0
+
+    @property
+    def _size(self) -> int:
+        return math.prod(self._lead) * self.num_nodes
+
+    def _flat(self, index: Array) -> Array:
+        """Node indices into the batch's nodes laid end to end (graph b's start at b * N)."""
+        offsets = jnp.arange(math.prod(self._lead), dtype=jnp.int32) * self.num_nodes
+        return (index + offsets.reshape(*self._lead, 1)).reshape(-1)
+
+
+def _merge_heads(per_head: list[Array], concat: bool) -> Array:
+    """Heads' outputs ``[..., N, C]`` concatenated (``[..., N, H * C]``) or averaged."""
+    if len(per_head) == 1:
+        return per_head[0]
+    return jnp.concatenate(per_head, axis=-1) if concat else jnp.stack(per_head).mean(axis=0)
+
+
+def _add_bias(layer: nn.Module, out: Array) -> Array:
+    if not layer.use_bias:  # type: ignore[attr-defined]
+        return out
+    return out + layer.param("bias", nn.initializers.zeros, (out.shape[-1],))
+
+
+def _dropout(rate: float, deterministic: bool) -> Dropout:
+    drop = nn.Dropout(rate)
+    return lambda w: drop(w, deterministic=deterministic)
+
+
+class GATLayer(nn.Module):
+    """PyTorch Geometric's ``GATConv`` with ``edge_dim`` (Velickovic et al. 2018).
+
+    Per head, with ``h = W x`` (no bias) and edge features ``e``:
+
+        alpha_ij = softmax_j( LeakyReLU( a_src . h_j + a_dst . h_i + a_edge . W_e e_ij ) )
+        out_i    = sum_j alpha_ij h_j + b
+
+    the softmax over the edges ``j -> i`` into ``i``; heads concatenated (``concat``) or
+    averaged; LeakyReLU slope ``negative_slope`` (0.2). With ``add_self_loops`` (PyG's
+    default) the graph's own self-loops are dropped and one per node is added, whose edge
+    feature is the mean of the node's incoming ones (:meth:`Edges.with_self_loops`).
+    ``dropout`` is on the attention weights, as PyG's. The edge term is used when
+    ``edges.features`` is not None. Parameters are PyG's, its weights transposed: ``lin``
+    ``[F, H * C]``, ``att_src`` / ``att_dst`` / ``att_edge`` ``[H, C]``, ``lin_edge``
+    ``[Fe, H * C]``, ``bias``.
+    """
+
+    features: int
+    heads: int = 1
+    concat: bool = True
+    negative_slope: float = 0.2
+    dropout: float = 0.0
+    add_self_loops: bool = True
+    use_bias: bool = True
+
+    @nn.compact
+    def __call__(self, x: Array, edges: Edges, deterministic: bool = True) -> Array:
+        edges = edges.with_self_loops() if self.add_self_loops else edges
+        size, width, c = (self.heads, self.features), self.heads * self.features, self.features
+        h = x @ self.param("lin", _glorot, (x.shape[-1], width))
+        att_src, att_dst = (
+            self.param("att_src", _glorot, size),
+            self.param("att_dst", _glorot, size),
+        )
+        edge_scores = None
+        if edges.features is not None:
+            lin_edge = self.param("lin_edge", _glorot, (edges.features.shape[-1], width))
+            att_edge = self.param("att_edge", _glorot, size)
+            # a_edge . W_e e = (W_e^T a_edge) . e: fold the attention into the kernel, so no
+            # [M, H * C] array is made.
+            folded = jnp.einsum("fhc,hc->fh", lin_edge.reshape(-1, self.heads, c), att_edge)
+            edge_scores = edges.features @ folded
+        drop, per_head = _dropout(self.dropout, deterministic), []
+        for k in range(self.heads):
+            h_k = h[..., k * c : (k + 1) * c]
+            logits = edges.source(h_k @ att_src[k]) + edges.target(h_k @ att_dst[k])
+            if edge_scores is not None:
+                logits = logits + edge_scores[..., k]
+            logits = nn.leaky_relu(logits, self.negative_slope)
+            per_head.append(edges.attend(logits, h_k, drop))
+        return _add_bias(self, _merge_heads(per_head, self.concat))
+
+
+class GATv2Layer(nn.Module):
+    """PyTorch Geometric's ``GATv2Conv`` with ``edge_dim`` (Brody et al. 2022).
+
+    Per head, with ``W_l`` (sources) and ``W_r`` (targets), both with bias, and ``W_e``
+    (no bias):
+
+        alpha_ij = softmax_j( a . LeakyReLU( W_l x_j + W_r x_i + W_e e_ij ) )
+        out_i    = sum_j alpha_ij W_l x_j + b
+
+    that is ``a . LeakyReLU(W [x_i || x_j || e_ij])``: the attention vector comes after the
+    nonlinearity ("dynamic" attention). Self-loops, heads and dropout as :class:`GATLayer`;
+    ``share_weights`` uses one matrix for ``W_l`` and ``W_r``. Parameters: ``lin_l``,
+    ``lin_r`` (Dense), ``lin_edge`` ``[Fe, H * C]``, ``att`` ``[H, C]``, ``bias``.
+    """
+
+    features: int
+    heads: int = 1
+    concat: bool = True
+    negative_slope: float = 0.2
+    dropout: float = 0.0
+    add_self_loops: bool = True
+    use_bias: bool = True
+    share_weights: bool = False
+
+    @nn.compact
+    def __call__(self, x: Array, edges: Edges, deterministic: bool = True) -> Array:
+        edges = edges.with_self_loops() if self.add_self_loops else edges
+        width, c = self.heads * self.features, self.features
+        lin_l = nn.Dense(width, self.use_bias, kernel_init=_glorot, name="lin_l")
+        lin_r = (
+            lin_l
+            if self.share_weights
+            else nn.Dense(width, self.use_bias, kernel_init=_glorot, name="lin_r")
+        )
+        h_l, h_r = lin_l(x), lin_r(x)
+        pair = edges.source(h_l) + edges.target(h_r)  # [..., M, H * C]
+        if edges.features is not None:
+            pair = pair + edges.features @ self.param(
+                "lin_edge", _glorot, (edges.features.shape[-1], width)
+            )
+        hidden = nn.leaky_relu(pair, self.negative_slope)
+        att = self.param("att", _glorot, (self.heads, self.features))
+        drop, per_head = _dropout(self.dropout, deterministic), []
+        for k in range(self.heads):
+            logits = hidden[..., k * c : (k + 1) * c] @ att[k]
+            per_head.append(edges.attend(logits, h_l[..., k * c : (k + 1) * c], drop))
+        return _add_bias(self, _merge_heads(per_head, self.concat))
+
+
+class GINELayer(nn.Module):
+    """PyTorch Geometric's ``GINEConv`` with ``edge_dim`` (Hu et al. 2020):
+
+        out_i = MLP( (1 + eps) x_i + sum_j ReLU( x_j + Lin(e_ij) ) )
+
+    over the edges ``j -> i`` as they are (no self-loops added: the machine's own stay).
+    ``Lin`` (Dense with bias, ``lin``) maps edge features to the input width; without edge
+    features the message is ``ReLU(x_j)`` (GIN). The MLP is ``Dense(features) -> ReLU ->
+    Dense(features)`` (``mlp_0``, ``mlp_1``). ``eps`` is a constant, or a parameter starting
+    there with ``train_eps``.
+    """
+
+    features: int
+    eps: float = 0.0
+    train_eps: bool = False
+
+    @nn.compact
+    def __call__(self, x: Array, edges: Edges, deterministic: bool = True) -> Array:
+        del deterministic  # no dropout inside; the signature matches the attention layers
+        messages = edges.source(x)
+        if edges.features is not None:
+            messages = messages + nn.Dense(x.shape[-1], name="lin")(edges.features)
+        eps = (
+            self.param("eps", nn.initializers.constant(self.eps), ())
+            if self.train_eps
+            else self.eps
+        )
+        hidden = (1.0 + eps) * x + edges.aggregate(nn.relu(messages))
+        hidden = nn.relu(nn.Dense(self.features, name="mlp_0")(hidden))
+        return nn.Dense(self.features, name="mlp_1")(hidden)
+
+
+def masked_mean(node_embeddings: Array, node_mask: ArrayLike) -> Array:
+    """Mean of the real nodes' rows: ``[..., N, D], [..., N] -> [..., D]``."""
+    weights = jnp.asarray(node_mask, node_embeddings.dtype)
+    total = jnp.einsum("...nd,...n->...d", node_embeddings, weights)
+    return total / jnp.maximum(weights.sum(axis=-1), 1.0)[..., None]
+
+
+def readout(
+    node_embeddings: Array, node_mask: ArrayLike, state: ArrayLike, mode: str = "current"
+) -> Array:
+    """A graph's (or a batch's) embedding from its node embeddings ``[..., N, D]``.
+
+    ``"current"``: the row of RM state ``state`` (int ``[...]``); ``"mean"``: the mean of the
+    real nodes' rows; ``"both"``: the two concatenated (``[..., 2 D]``)."""
+    _check("readout", mode, READOUTS)
+    index = jnp.asarray(state, jnp.int32)[..., None, None]
+    current = jnp.take_along_axis(node_embeddings, index, axis=-2)[..., 0, :]
+    if mode == "current":
+        return current
+    mean = masked_mean(node_embeddings, node_mask)
+    return mean if mode == "mean" else jnp.concatenate([current, mean], axis=-1)
+
+
+def gather_readout(
+    bank_embeddings: Array,
+    bank_node_mask: ArrayLike,
+    rm_id: ArrayLike,
+    state: ArrayLike,
+    mode: str = "current",
+) -> Array:
+    """Per-sample embeddings ``[..., D]`` from a bank's node embeddings ``[R, N, D]`` (one
+    ``encode_nodes`` call on the stacked bank): rows ``(rm_id, state)`` (int ``[...]``
+    each); for ``"mean"`` each graph's mean is computed once, not once per sample."""
+    _check("readout", mode, READOUTS)
+    rm_id, state = jnp.asarray(rm_id, jnp.int32), jnp.asarray(state, jnp.int32)
+    current = bank_embeddings[rm_id, state]
+    if mode == "current":
+        return current
+    mean = masked_mean(bank_embeddings, bank_node_mask)[rm_id]
+    return mean if mode == "mean" else jnp.concatenate([current, mean], axis=-1)
+
+
+class RMEncoder(nn.Module):
+    """Reward-machine graph encoder: ``depth`` message-passing layers, then a readout.
+
+    The defaults are the paper's network: ``GATConv(F, 32, edge_dim) -> dropout 0.5 -> ReLU
+    -> GATConv(32, 32) -> dropout -> ReLU -> GATConv(32, 32)``, one head, the current state's
+    node as readout. Between layers (not after the last): dropout of rate ``dropout``
+    (active only when ``deterministic=False``; it needs a ``"dropout"`` rng), then
+    ``activation``. With ``heads > 1`` attention layers concatenate their heads except the
+    last, which averages them, so the node width is ``hidden[-1]`` (the readout's is twice
+    that for ``"both"``). ``hidden``: one width for every layer, or one per layer.
+    ``edge_features_in``: ``"first"`` (the paper: only the first layer has ``edge_dim``),
+    ``"all"`` or ``"none"``. To use only some feature columns, slice the graph's arrays
+    first (e.g. ``replace(graph, edge_features=graph.edge_features[..., 1:2])`` for the
+    paper's one shaped-reward feature).
+    """
+
+    layer: str = "gat"
+    depth: int = 3
+    hidden: int | tuple[int, ...] = 32
+    heads: int = 1
+    dropout: float = 0.5
+    attention_dropout: float = 0.0
+    activation: Callable[[Array], Array] = nn.relu
+    readout: str = "current"
+    edge_features_in: str = "first"
+    backend: str = "segment"
+
+    @property
+    def widths(self) -> tuple[int, ...]:
+        """Each layer's output width (per head for the attention layers)."""
+        widths = (self.hidden,) * self.depth if isinstance(self.hidden, int) else tuple(self.hidden)
+        if len(widths) != self.depth or self.depth < 1:
+            raise ValueError(
+                f"hidden {self.hidden} does not give one width per layer of depth {self.depth}"
+            )
+        return widths
+
+    @property
+    def output_dim(self) -> int:
+        """Width of the readout."""
+        return self.widths[-1] * (2 if self.readout == "both" else 1)
+
+    def setup(self) -> None:
+        _check("layer", self.layer, LAYERS)
+        _check("readout", self.readout, READOUTS)
+        _check("edge_features_in", self.edge_features_in, EDGE_FEATURES_IN)
+        _check("backend", self.backend, BACKENDS)
+        last = self.depth - 1
+        self.layers = [self._make_layer(width, i == last) for i, width in enumerate(self.widths)]
+        self.between = nn.Dropout(self.dropout)
+
+    def _make_layer(self, width: int, last: bool) -> nn.Module:
+        if self.layer == "gine":
+            return GINELayer(width)
+        kind = GATLayer if self.layer == "gat" else GATv2Layer
+        return kind(width, heads=self.heads, concat=not last, dropout=self.attention_dropout)
+
+    def encode_nodes(self, graph: RMGraph, deterministic: bool = True) -> Array:
+        """Every node's embedding, ``[..., N, D]``; padded nodes' rows are 0. Call it once on
+        a stacked bank and gather rows with :func:`gather_readout`."""
+        edges = Edges.from_graph(graph, self.backend)
+        if self.layer != "gine":  # built once here, shared by the attention layers
+            edges = edges.with_self_loops()
+        real = edges.node_mask[..., None]
+        x = jnp.asarray(graph.node_features, jnp.float32)
+        for i, layer in enumerate(self.layers):
+            with_features = self.edge_features_in == "all" or (
+                self.edge_features_in == "first" and i == 0
+            )
+            x = layer(x, edges if with_features else edges.without_features(), deterministic)
+            if i < self.depth - 1:
+                x = self.activation(self.between(x, deterministic=deterministic))
+            x = jnp.where(real, x, 0.0)
+        return x
+
+    def __call__(self, graph: RMGraph, state: ArrayLike, deterministic: bool = True) -> Array:
+        """The embedding ``[..., D]`` of ``graph`` in RM state ``state`` (int ``[...]``)."""
+        return readout(
+            self.encode_nodes(graph, deterministic), graph.node_mask, state, self.readout
+        )

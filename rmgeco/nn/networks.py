@@ -1,0 +1,119 @@
+"""Q-network: observation encoder ++ [abstract state] ++ [context embedding] -> Q head.
+
+The paper's network (``reference/original-facts.md``): an observation MLP in -> 32 -> 32 -> 32
+(ReLU between layers), its output concatenated with the abstract state (AS: the current RM
+state's one-hot or proposition vector) and the GNN embedding of the reward machine (GECO), then
+a Q head 64 -> 64 -> actions. Every module here works on arrays with any leading batch axes.
+
+Feature-extractor seam (as Stable-Baselines3's ``features_extractor_class``): ``QNetwork``
+takes its encoder as an attribute. Any ``flax.linen`` module that maps one observation pytree
+with leading batch axes ``[..., *obs]`` to features ``[..., F]`` can be plugged in::
+
+    class MyEncoder(nn.Module):
+        @nn.compact
+        def __call__(self, obs):
+            return nn.relu(nn.Dense(128)(obs.astype(jnp.float32)))
+
+    network = QNetwork(num_actions=6, encoder=MyEncoder())
+
+Its parameters live under ``"encoder"`` in the Q-network's parameter tree and are trained with
+the head. ``make_encoder`` builds the three encoders shipped here from a kind name.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import flax.linen as nn
+import jax
+import jax.numpy as jnp
+
+
+class MLPEncoder(nn.Module):
+    """Symbolic observations ``[..., D]`` (any numeric dtype) -> features ``[..., hidden[-1]]``."""
+
+    hidden: Sequence[int] = (32, 32, 32)
+    activate_final: bool = False  # the paper's encoder has ReLU only between its layers
+
+    @nn.compact
+    def __call__(self, obs: jax.Array) -> jax.Array:
+        x = obs.astype(jnp.float32)
+        for index, width in enumerate(self.hidden):
+            x = nn.Dense(width)(x)
+            if index < len(self.hidden) - 1 or self.activate_final:
+                x = nn.relu(x)
+        return x
+
+
+class CNNEncoder(nn.Module):
+    """uint8 images ``[..., H, W, C]`` -> features ``[..., features]`` (pixels scaled to [0, 1])."""
+
+    channels: Sequence[int] = (16, 32)
+    kernel_size: int = 3
+    stride: int = 2  # each taxi cell is several pixels wide, so striding loses nothing
+    features: int = 32
+
+    @nn.compact
+    def __call__(self, image: jax.Array) -> jax.Array:
+        x = image.astype(jnp.float32) / 255.0
+        for width in self.channels:
+            kernel = (self.kernel_size, self.kernel_size)
+            x = nn.relu(nn.Conv(width, kernel, strides=self.stride)(x))
+        x = x.reshape(*x.shape[:-3], -1)
+        return nn.Dense(self.features)(x)
+
+
+class MixedEncoder(nn.Module):
+    """``{"symbolic": [..., D], "image": [..., H, W, C]}`` -> both encoders' features, joined."""
+
+    symbolic: nn.Module
+    image: nn.Module
+
+    @nn.compact
+    def __call__(self, obs: dict[str, jax.Array]) -> jax.Array:
+        return jnp.concatenate([self.symbolic(obs["symbolic"]), self.image(obs["image"])], -1)
+
+
+def make_encoder(kind: str, hidden: Sequence[int] = (32, 32, 32)) -> nn.Module:
+    """The encoder named ``kind`` ('mlp', 'cnn' or 'mixed'); ``hidden`` sizes the MLP."""
+    features = hidden[-1]
+    if kind == "mlp":
+        return MLPEncoder(hidden=tuple(hidden))
+    if kind == "cnn":
+        return CNNEncoder(features=features)
+    if kind == "mixed":
+        return MixedEncoder(MLPEncoder(hidden=tuple(hidden)), CNNEncoder(features=features))
+    raise ValueError(f"unknown encoder kind {kind!r}; allowed: cnn, mixed, mlp")
+
+
+class QNetwork(nn.Module):
+    """Q-values ``[..., num_actions]`` from an observation and optional context features.
+
+    ``abstract_state`` (AS) and ``embedding`` (GECO) are ``[..., K]`` arrays with the same
+    leading axes as the observation; leave them ``None`` when the modification is off (the
+    network's parameter shapes then depend on which inputs were given at ``init``).
+    """
+
+    num_actions: int
+    encoder: nn.Module
+    hidden: Sequence[int] = (64, 64)
+    dueling: bool = False
+
+    @nn.compact
+    def __call__(
+        self, obs: Any, abstract_state: jax.Array | None = None, embedding: jax.Array | None = None
+    ) -> jax.Array:
+        parts = [self.encoder(obs)]
+        parts += [
+            extra.astype(jnp.float32) for extra in (abstract_state, embedding) if extra is not None
+        ]
+        x = jnp.concatenate(parts, axis=-1)
+        for width in self.hidden:
+            x = nn.relu(nn.Dense(width)(x))
+        if not self.dueling:
+            return nn.Dense(self.num_actions)(x)
+        # Dueling (Wang et al. 2016): the mean-subtracted advantage makes V identifiable.
+        value = nn.Dense(1, name="value")(x)
+        advantage = nn.Dense(self.num_actions, name="advantage")(x)
+        return value + advantage - advantage.mean(axis=-1, keepdims=True)

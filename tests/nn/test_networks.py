@@ -1,0 +1,122 @@
+"""Q-network shapes, the paper's layer sizes, dueling identity and the encoder seam."""
+
+from __future__ import annotations
+
+import flax.linen as nn
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from rmgeco.nn.networks import CNNEncoder, MixedEncoder, MLPEncoder, QNetwork, make_encoder
+
+KEY = jax.random.key(0)
+
+
+def _init_and_apply(module, *args, **kwargs):
+    """Parameters and output of ``module`` on ``args``, in one compiled call (fast tests)."""
+
+    def run(*args):
+        params = module.init(KEY, *args)
+        return params, module.apply(params, *args, **kwargs)
+
+    return jax.jit(run)(*args)
+
+
+def _kernel_shapes(params, module: str) -> list[tuple[int, ...]]:
+    layers = params["params"][module] if module else params["params"]
+    names = sorted(name for name in layers if name.startswith("Dense_"))
+    return [tuple(layers[name]["kernel"].shape) for name in names]
+
+
+def test_paper_network_layer_sizes_with_as_and_geco():
+    # Grid Navigation 4x4: 6 observation values, 18 RM states (AS one-hot), 32-d GNN, 8 actions.
+    network = QNetwork(num_actions=8, encoder=MLPEncoder())
+    obs, abstract, embedding = jnp.zeros((5, 6), jnp.int32), jnp.zeros((5, 18)), jnp.zeros((5, 32))
+    params, q = _init_and_apply(network, obs, abstract, embedding)
+    assert _kernel_shapes(params, "encoder") == [(6, 32), (32, 32), (32, 32)]
+    assert _kernel_shapes(params, "") == [(32 + 18 + 32, 64), (64, 64), (64, 8)]
+    assert q.shape == (5, 8)
+
+
+@pytest.mark.parametrize(("with_as", "with_embedding", "width"), [
+    (False, False, 32), (True, False, 32 + 3), (False, True, 32 + 4), (True, True, 32 + 7),
+])  # fmt: skip
+def test_mlp_network_shapes_with_and_without_context(with_as, with_embedding, width):
+    network = QNetwork(num_actions=6, encoder=MLPEncoder())
+    obs = jnp.ones((2, 7, 6))  # two leading batch axes
+    abstract = jnp.ones((2, 7, 3)) if with_as else None
+    embedding = jnp.ones((2, 7, 4)) if with_embedding else None
+    params, q = _init_and_apply(network, obs, abstract, embedding)
+    assert _kernel_shapes(params, "")[0] == (width, 64)
+    assert q.shape == (2, 7, 6) and q.dtype == jnp.float32
+    single = network.apply(
+        params, obs[0, 0], *(x if x is None else x[0, 0] for x in (abstract, embedding))
+    )
+    np.testing.assert_allclose(single, q[0, 0], rtol=1e-5, atol=1e-6)
+
+
+def test_cnn_network_on_uint8_images_batched_and_single():
+    image = jax.random.randint(KEY, (3, 16, 16, 3), 0, 256).astype(jnp.uint8)
+    network = QNetwork(num_actions=5, encoder=CNNEncoder(), hidden=(16,))
+    params, q = _init_and_apply(network, image, None, jnp.zeros((3, 2)))
+    assert q.shape == (3, 5)
+    conv = params["params"]["encoder"]["Conv_1"]["kernel"]
+    assert conv.shape == (3, 3, 16, 32)  # two stride-2 convolutions: 16x16 -> 8x8 -> 4x4
+    assert params["params"]["encoder"]["Dense_0"]["kernel"].shape == (4 * 4 * 32, 32)
+    single = jax.jit(network.apply)(params, image[1], None, jnp.zeros(2))
+    np.testing.assert_allclose(single, q[1], rtol=1e-5, atol=1e-6)
+
+
+def test_cnn_scales_pixels_to_unit_interval():
+    encoder = CNNEncoder(channels=(1,), kernel_size=1, stride=1, features=1)
+    params = encoder.init(KEY, jnp.zeros((1, 1, 3), jnp.uint8))
+    params = jax.tree.map(jnp.ones_like, params)  # weights 1, biases 1
+    # one pixel of (255, 0, 51): conv = 1 + 1 + 0 + 0.2 = 2.2, relu, dense = 2.2 + 1
+    out = encoder.apply(params, jnp.array([[[255, 0, 51]]], jnp.uint8))
+    np.testing.assert_allclose(out, [3.2], rtol=1e-6)
+
+
+def test_mixed_encoder_joins_both_feature_sets():
+    obs = {"symbolic": jnp.ones((4, 6), jnp.int32), "image": jnp.zeros((4, 16, 16, 3), jnp.uint8)}
+    encoder = make_encoder("mixed", (32, 24))
+    assert isinstance(encoder, MixedEncoder)
+    network = QNetwork(num_actions=3, encoder=encoder)
+    params, q = _init_and_apply(network, obs, jnp.ones((4, 2)))
+    assert _kernel_shapes(params, "")[0] == (24 + 24 + 2, 64)  # MLP 24 ++ CNN 24 ++ AS 2
+    assert q.shape == (4, 3)
+
+
+def test_make_encoder_rejects_unknown_kind_naming_allowed():
+    with pytest.raises(ValueError, match="cnn, mixed, mlp"):
+        make_encoder("transformer")
+
+
+def test_dueling_head_mean_q_equals_value():
+    network = QNetwork(num_actions=4, encoder=MLPEncoder(), dueling=True)
+    obs = jax.random.normal(KEY, (10, 6))
+    params, (q, state) = _init_and_apply(network, obs, capture_intermediates=True)
+    assert {"value", "advantage"} <= set(params["params"])
+    value = state["intermediates"]["value"]["__call__"][0]
+    assert q.shape == (10, 4) and value.shape == (10, 1)
+    np.testing.assert_allclose(q.mean(axis=-1, keepdims=True), value, atol=1e-5)
+
+
+def test_user_encoder_plugs_into_the_seam():
+    class Doubler(nn.Module):
+        @nn.compact
+        def __call__(self, obs):
+            return nn.Dense(3, use_bias=False, name="proj")(obs * 2.0)
+
+    network = QNetwork(num_actions=2, encoder=Doubler())
+    params, q = _init_and_apply(network, jnp.ones((1, 5)))
+    assert params["params"]["encoder"]["proj"]["kernel"].shape == (5, 3)
+    assert q.shape == (1, 2)
+
+
+def test_mlp_encoder_has_no_final_relu_by_default():
+    encoder = MLPEncoder(hidden=(2,))
+    params = jax.tree.map(lambda p: -jnp.ones_like(p), encoder.init(KEY, jnp.zeros(1)))
+    np.testing.assert_allclose(encoder.apply(params, jnp.ones(1)), [-2.0, -2.0])
+    relu_encoder = MLPEncoder(hidden=(2,), activate_final=True)
+    np.testing.assert_allclose(relu_encoder.apply(params, jnp.ones(1)), [0.0, 0.0])
