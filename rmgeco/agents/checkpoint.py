@@ -47,7 +47,11 @@ def from_bytes(like: Any, data: bytes) -> Any:
 
     def rekey(template: Any, leaf: Any) -> Any:
         if _is_key(template):
-            return jax.random.wrap_key_data(jnp.asarray(leaf), impl=jax.random.key_impl(template))
+            leaf = jax.random.wrap_key_data(jnp.asarray(leaf), impl=jax.random.key_impl(template))
+        # Place each leaf as the template's is (e.g. seeds split over devices): jit keys its
+        # cache on input shardings, so host arrays would retrace the chunk.
+        if isinstance(template, jax.Array):
+            return jax.device_put(leaf, template.sharding)
         return leaf
 
     return jax.tree.map(rekey, like, restored)

@@ -17,6 +17,7 @@ is drawn uniformly, the env reset and the RM started from the first label.
 from __future__ import annotations
 
 import collections
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -292,6 +293,12 @@ class Trainer:
         axes = self._axes = state_axes(shape)
         self.devices = jax.local_device_count()
         self.sharded = self.devices > 1 and config.num_seeds % self.devices == 0
+        if self.devices > 1 and not self.sharded:
+            warnings.warn(
+                f"num_seeds={config.num_seeds} does not divide the {self.devices} local "
+                "devices: all seeds run on one device (vmap only)",
+                stacklevel=3,
+            )
         init = seed_parallel(self._init_batch, (None, 0, None), axes, config.num_seeds)
         chunk = seed_parallel(self._chunk_batch, (None, axes), (axes, 0), config.num_seeds)
         self._init = jax.jit(init)
