@@ -2,9 +2,10 @@
 states, PRNG keys, step) saved and restored exactly, with flax's msgpack serialization.
 
 Typed PRNG keys have no msgpack form, so they are saved as their raw ``key_data`` (uint32)
-and wrapped again on restore, with the implementation of the key in ``like``. Arrays come
-back as numpy arrays with the saved dtypes and values, bit for bit, so a run resumed from a
-checkpoint continues exactly like one that was never stopped. Writes are atomic (a
+and wrapped again on restore, with the implementation of the key in ``like``. Leaves come
+back with the saved dtypes and values, bit for bit, placed as ``like``'s are (e.g. seeds
+split over devices; numpy where ``like`` has numpy), so a run resumed from a checkpoint
+continues exactly like one that was never stopped, without retracing its chunk. Writes are atomic (a
 temporary file beside the target, then ``os.replace``): a crash never leaves half a file.
 """
 

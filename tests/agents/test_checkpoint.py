@@ -83,4 +83,4 @@ def test_resumed_run_continues_bit_for_bit(tmp_path):
     resumed, _ = trained.chunk(restored)
     _assert_identical(straight, resumed)
     assert int(resumed.step) == 2 * trained.setup.config.eval_interval
-    assert trained.traces["chunk"] == 1  # restored numpy arrays do not retrace the chunk
+    assert trained.traces["chunk"] == 1  # restored leaves do not retrace the chunk

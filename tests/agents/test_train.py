@@ -252,6 +252,7 @@ def test_chunk_stats_count_finished_episodes():
 
 SHARDED = """
 import dataclasses, jax, numpy as np
+from rmgeco.agents import checkpoint
 from rmgeco.agents.config import DEFAULT
 from rmgeco.agents.train import Trainer, seed_keys
 from rmgeco.agents.train_config import TrainConfig, make_setup
@@ -261,7 +262,11 @@ config = TrainConfig(dqn=dataclasses.replace(DEFAULT, buffer_size=256), num_seed
                      eval_interval=64, geco=True, total_steps=64, progress=False)
 trainer = Trainer(*make_setup(config, contexts)[:2])
 state, _ = trainer.chunk(trainer.init(seed_keys(config)))
-print(trainer.sharded, repr(np.asarray(state.buffer.storage.action).tolist()))
+actions = np.asarray(state.buffer.storage.action).tolist()
+data = checkpoint.to_bytes(state)
+state, _ = trainer.chunk(checkpoint.from_bytes(trainer.init(seed_keys(config)), data))
+assert trainer.traces["chunk"] == 1, trainer.traces  # a restored state does not retrace
+print(trainer.sharded, repr(actions))
 """
 
 
