@@ -23,8 +23,8 @@ test: $(STAMP)
 	$(BIN)/pytest -q -n 2
 
 lint: $(STAMP)
-	$(BIN)/ruff check rmgeco tests
-	$(BIN)/ruff format --check rmgeco tests
+	$(BIN)/ruff check rmgeco tests benchmarks
+	$(BIN)/ruff format --check rmgeco tests benchmarks
 	$(BIN)/mypy rmgeco
 
 bench: $(STAMP)

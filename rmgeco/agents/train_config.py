@@ -31,6 +31,7 @@ from rmgeco.agents import dqn
 from rmgeco.agents.config import DEFAULT, DQNConfig
 from rmgeco.env.config import EnvParams
 from rmgeco.env.multi_taxi import MultiTaxi
+from rmgeco.nn.dense_edges import DenseGraph, to_dense
 from rmgeco.nn.gnn import RMEncoder, gather_readout
 from rmgeco.rm.compiled import CompiledRM, machine_sizes, make_bank
 from rmgeco.rm.graph import EDGE_SHAPED_REWARD, NODE_PROPOSITIONS, RMGraph, stack_graphs, to_graph
@@ -44,6 +45,8 @@ AbstractStateKind = Literal["labels", "rm_state"]
 GraphFeatures = Literal["all", "paper"]
 Readout = Literal["current", "mean", "both"]
 GNNLayer = Literal["gat", "gatv2", "gine"]
+GNNBackend = Literal["dense", "segment", "incidence"]
+DropoutImpl = Literal["hash", "threefry"]
 
 
 @dataclass(frozen=True)
@@ -76,6 +79,11 @@ class TrainConfig:
     """GNN readout: the current RM state's node, the mean of all nodes, or both."""
     gnn_dropout: float = 0.5
     """Dropout between GNN layers during updates (acting and evaluation are deterministic)."""
+    gnn_backend: GNNBackend = "dense"
+    """GNN edge operations: 'dense' (a receiver x sender grid: fastest for many seeds on CPU),
+    'segment' or 'incidence' (see docs/gnn.md)."""
+    gnn_dropout_impl: DropoutImpl = "hash"
+    """GNN dropout masks: 'hash' (a counter hash: cheap on CPU) or 'threefry' (nn.Dropout)."""
     gnn_features: GraphFeatures = "all"
     """Graph features: 'all' (rmgeco.rm.graph's columns) or 'paper' (labels; shaped reward)."""
     shaping_gamma: float = 0.9
@@ -151,8 +159,9 @@ class ContextArrays(struct.PyTreeNode):
     """The contexts' reward machines, compiled and stacked (``[C, U, ...]``)."""
     potentials: jax.Array
     """float32[C, U]: shaping potentials phi (value iteration at ``shaping_gamma``)."""
-    graphs: RMGraph | None
-    """The machines' graphs stacked (``[C, N = U, ...]``) for the GNN; None without GECO."""
+    graphs: RMGraph | DenseGraph | None
+    """The machines' graphs stacked (``[C, N = U, ...]``) for the GNN (a DenseGraph for the
+    dense backend); None without GECO."""
 
     @property
     def num_contexts(self) -> int:
@@ -197,17 +206,24 @@ def context_arrays(config: TrainConfig, sets: Mapping[str, MachineSet]) -> dict[
     states, edges, terms = (max(s) for s in zip(*map(machine_sizes, machines), strict=True))
     graphs = {name: [_graph(config, m, alphabet) for m in ms] for name, (ms, _) in sets.items()}
     num_edges = max(g.num_edges for gs in graphs.values() for g in gs)
+    stacked = {
+        name: stack_graphs([g.padded(states, num_edges) for g in gs]) for name, gs in graphs.items()
+    }
+    banks: dict[str, RMGraph | DenseGraph] = dict(stacked)
+    if config.gnn_backend == "dense":  # one slot count for every set: one GNN program
+        slots = max(to_dense(bank).slots for bank in stacked.values())
+        banks = {name: to_dense(bank, slots) for name, bank in stacked.items()}
     out = {}
     for name, (ms, params) in sets.items():
         phi = np.zeros((len(ms), states), np.float32)
         for i, machine in enumerate(ms):
             phi[i, : machine.num_states] = potentials(machine, config.shaping_gamma)
-        stacked = stack_graphs([g.padded(states, num_edges) for g in graphs[name]])
+        bank = banks[name]
         out[name] = ContextArrays(
             params=params,
             rm=make_bank(ms, states, edges, terms).compiled,
             potentials=jnp.asarray(phi),
-            graphs=jax.tree.map(jnp.asarray, stacked) if config.geco else None,
+            graphs=jax.tree.map(jnp.asarray, bank) if config.geco else None,
         )
     return out
 
@@ -219,6 +235,7 @@ def make_encoder(config: TrainConfig) -> RMEncoder | None:
     return RMEncoder(
         layer=config.gnn_layer, depth=config.gnn_depth, hidden=config.gnn_hidden,
         heads=config.gnn_heads, dropout=config.gnn_dropout, readout=config.gnn_readout,
+        backend=config.gnn_backend, dropout_impl=config.gnn_dropout_impl,
     )  # fmt: skip
 
 
@@ -244,7 +261,10 @@ def make_setup(
 
 
 def encode_bank(
-    setup: Setup, graphs: RMGraph | None, embed_params: Any, dropout_key: jax.Array | None = None
+    setup: Setup,
+    graphs: RMGraph | DenseGraph | None,
+    embed_params: Any,
+    dropout_key: jax.Array | None = None,
 ) -> jax.Array:
     """Node embeddings ``[C, N, D]`` of a set's RM graphs: one GNN pass over the whole bank.
     Deterministic unless a ``dropout_key`` is given (updates)."""

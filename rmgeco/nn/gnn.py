@@ -10,11 +10,13 @@ sum, are left out of every max and get no attention. Padded nodes (``node_mask``
 the endpoints of no real edge, so they cannot reach a real node; the encoder also zeroes their
 rows after every layer, so they never count in a mean either.
 
-Backends. Two interchangeable ways do the per-edge gathers (``x[senders]``) and per-receiver
-sums and maxes: ``"segment"``, indexing and ``jax.ops.segment_sum`` / ``segment_max`` over
-receivers (``num_segments`` = batch x N), and ``"incidence"``, one-hot ``[M, N]`` incidence
-matrices, with attention as a dense ``[N, N]`` matrix. ``"segment"`` is the default: it was
-the faster forward + backward on CPU for RM-sized graphs (``docs/gnn.md`` has the timings).
+Backends. Three interchangeable ways do the per-edge gathers (``x[senders]``) and
+per-receiver sums and maxes: ``"segment"``, indexing and ``jax.ops.segment_sum`` /
+``segment_max`` over receivers (``num_segments`` = batch x N); ``"incidence"``, one-hot
+``[M, N]`` incidence matrices; and ``"dense"`` (:mod:`rmgeco.nn.dense_edges`), a receiver x
+(slot, sender) grid built once on the host, with no scatter in the backward pass.
+``"segment"`` is the fastest for one graph bank; ``"dense"`` is what training uses, many
+seeds at once under ``vmap`` (``docs/gnn.md`` has the timings).
 
 Why heads are a Python loop: XLA's CPU reductions are about ten times slower on an array with
 a size-1 axis (measured with jax 0.10: summing ``[10, 80, 1, 32]`` over its last axis takes
@@ -34,15 +36,20 @@ import flax.linen as nn
 import jax
 import jax.numpy as jnp
 
-from rmgeco.nn.message_passing import BACKENDS, Edges, check_choice
+from rmgeco.nn.dense_edges import DenseEdges, DenseGraph
+from rmgeco.nn.dropout import HashDropout
+from rmgeco.nn.message_passing import BACKENDS, Edges, check_choice, make_edges
 from rmgeco.rm.graph import RMGraph
 
 Array = jax.Array
 ArrayLike = jax.typing.ArrayLike
 Dropout = Callable[[Array], Array]
+AnyEdges = Edges | DenseEdges
+AnyGraph = RMGraph | DenseGraph
 LAYERS = ("gat", "gatv2", "gine")
 READOUTS = ("current", "mean", "both")
 EDGE_FEATURES_IN = ("first", "all", "none")
+DROPOUT_IMPLS = ("threefry", "hash")
 _glorot = nn.initializers.glorot_uniform()
 
 
@@ -91,7 +98,7 @@ class GATLayer(nn.Module):
     use_bias: bool = True
 
     @nn.compact
-    def __call__(self, x: Array, edges: Edges, deterministic: bool = True) -> Array:
+    def __call__(self, x: Array, edges: AnyEdges, deterministic: bool = True) -> Array:
         edges = edges.with_self_loops() if self.add_self_loops else edges
         size, width, c = (self.heads, self.features), self.heads * self.features, self.features
         h = x @ self.param("lin", _glorot, (x.shape[-1], width))
@@ -143,7 +150,7 @@ class GATv2Layer(nn.Module):
     share_weights: bool = False
 
     @nn.compact
-    def __call__(self, x: Array, edges: Edges, deterministic: bool = True) -> Array:
+    def __call__(self, x: Array, edges: AnyEdges, deterministic: bool = True) -> Array:
         edges = edges.with_self_loops() if self.add_self_loops else edges
         width, c = self.heads * self.features, self.features
         lin_l = nn.Dense(width, self.use_bias, kernel_init=_glorot, name="lin_l")
@@ -184,7 +191,7 @@ class GINELayer(nn.Module):
     train_eps: bool = False
 
     @nn.compact
-    def __call__(self, x: Array, edges: Edges, deterministic: bool = True) -> Array:
+    def __call__(self, x: Array, edges: AnyEdges, deterministic: bool = True) -> Array:
         del deterministic  # no dropout inside; the signature matches the attention layers
         messages = edges.source(x)
         if edges.features is not None:
@@ -254,7 +261,10 @@ class RMEncoder(nn.Module):
     ``edge_features_in``: ``"first"`` (the paper: only the first layer has ``edge_dim``),
     ``"all"`` or ``"none"``. To use only some feature columns, slice the graph's arrays
     first (e.g. ``replace(graph, edge_features=graph.edge_features[..., 1:2])`` for the
-    paper's one shaped-reward feature).
+    paper's one shaped-reward feature). ``backend``: ``"segment"``, ``"incidence"`` or
+    ``"dense"`` (pass a :class:`rmgeco.nn.dense_edges.DenseGraph` inside ``jit``).
+    ``dropout_impl``: ``"threefry"`` (``nn.Dropout``) or ``"hash"``
+    (:class:`rmgeco.nn.dropout.HashDropout`: the same distribution, far cheaper on CPU).
     """
 
     layer: str = "gat"
@@ -267,6 +277,7 @@ class RMEncoder(nn.Module):
     readout: str = "current"
     edge_features_in: str = "first"
     backend: str = "segment"
+    dropout_impl: str = "threefry"
 
     @property
     def widths(self) -> tuple[int, ...]:
@@ -288,9 +299,11 @@ class RMEncoder(nn.Module):
         check_choice("readout", self.readout, READOUTS)
         check_choice("edge_features_in", self.edge_features_in, EDGE_FEATURES_IN)
         check_choice("backend", self.backend, BACKENDS)
+        check_choice("dropout_impl", self.dropout_impl, DROPOUT_IMPLS)
         last = self.depth - 1
         self.layers = [self._make_layer(width, i == last) for i, width in enumerate(self.widths)]
-        self.between = nn.Dropout(self.dropout)
+        drop = HashDropout if self.dropout_impl == "hash" else nn.Dropout
+        self.between = drop(self.dropout)
 
     def _make_layer(self, width: int, last: bool) -> nn.Module:
         if self.layer == "gine":
@@ -298,10 +311,10 @@ class RMEncoder(nn.Module):
         kind = GATLayer if self.layer == "gat" else GATv2Layer
         return kind(width, heads=self.heads, concat=not last, dropout=self.attention_dropout)
 
-    def encode_nodes(self, graph: RMGraph, deterministic: bool = True) -> Array:
+    def encode_nodes(self, graph: AnyGraph, deterministic: bool = True) -> Array:
         """Every node's embedding, ``[..., N, D]``; padded nodes' rows are 0. Call it once on
         a stacked bank and gather rows with :func:`gather_readout`."""
-        edges = Edges.from_graph(graph, self.backend)
+        edges = make_edges(graph, self.backend)
         if self.layer != "gine":  # built once here, shared by the attention layers
             edges = edges.with_self_loops()
         real = edges.node_mask[..., None]
@@ -316,7 +329,7 @@ class RMEncoder(nn.Module):
             x = jnp.where(real, x, 0.0)
         return x
 
-    def __call__(self, graph: RMGraph, state: ArrayLike, deterministic: bool = True) -> Array:
+    def __call__(self, graph: AnyGraph, state: ArrayLike, deterministic: bool = True) -> Array:
         """The embedding ``[..., D]`` of ``graph`` in RM state ``state`` (int ``[...]``)."""
         return readout(
             self.encode_nodes(graph, deterministic), graph.node_mask, state, self.readout

@@ -16,12 +16,13 @@ from dataclasses import dataclass, replace
 import jax
 import jax.numpy as jnp
 
+from rmgeco.nn.dense_edges import DenseEdges, DenseGraph
 from rmgeco.rm.graph import RMGraph
 
 Array = jax.Array
 ArrayLike = jax.typing.ArrayLike
 Dropout = Callable[[Array], Array]
-BACKENDS = ("segment", "incidence")
+BACKENDS = ("segment", "incidence", "dense")
 _SOFTMAX_EPS = 1e-16  # as torch_geometric.utils.softmax: a node with no in-edges gets 0
 _LETTERS = "abcdefgh"  # einsum names for trailing axes
 
@@ -30,6 +31,16 @@ def check_choice(name: str, value: str, allowed: tuple[str, ...]) -> None:
     """A clear error for an option outside its allowed values."""
     if value not in allowed:
         raise ValueError(f"{name} {value!r}; allowed: {', '.join(map(repr, allowed))}")
+
+
+def make_edges(graph: RMGraph | DenseGraph, backend: str = "segment") -> Edges | DenseEdges:
+    """The edges of ``graph`` for ``backend``. A :class:`DenseGraph` always gives the dense
+    backend; an :class:`RMGraph` with ``backend="dense"`` is converted on the host (so not
+    inside ``jit``: convert the bank once with ``to_dense`` and pass that)."""
+    check_choice("backend", backend, BACKENDS)
+    if isinstance(graph, DenseGraph) or backend == "dense":
+        return DenseEdges.from_graph(graph)
+    return Edges.from_graph(graph, backend)
 
 
 @dataclass(frozen=True)
@@ -51,8 +62,9 @@ class Edges:
 
     @classmethod
     def from_graph(cls, graph: RMGraph, backend: str = "segment") -> Edges:
-        """The graph's edges (batched when the graph is)."""
-        check_choice("backend", backend, BACKENDS)
+        """The graph's edges (batched when the graph is); backend "segment" or "incidence"
+        (:func:`make_edges` also gives the dense one)."""
+        check_choice("backend", backend, BACKENDS[:2])
         return cls(
             senders=jnp.asarray(graph.senders, jnp.int32),
             receivers=jnp.asarray(graph.receivers, jnp.int32),

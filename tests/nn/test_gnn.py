@@ -11,8 +11,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from rmgeco.nn.dense_edges import to_dense
 from rmgeco.nn.gnn import (
-    Edges,
     GATLayer,
     GATv2Layer,
     GINELayer,
@@ -21,11 +21,12 @@ from rmgeco.nn.gnn import (
     masked_mean,
     readout,
 )
+from rmgeco.nn.message_passing import make_edges
 from rmgeco.rm.graph import RMGraph, stack_graphs, to_graph
 from rmgeco.rm.machine import RewardMachine
 
 LAYERS = ("gat", "gatv2", "gine")
-BACKENDS = ("segment", "incidence")
+BACKENDS = ("segment", "incidence", "dense")
 TOL = {"rtol": 1e-4, "atol": 1e-5}  # float32 sums in different orders
 
 
@@ -69,7 +70,13 @@ def init(module: Any, *args: Any, seed: int = 0) -> Any:
     """Random normal parameters in the shapes of ``module.init(key, *args)`` (biases too,
     unlike a real init, so that they are checked). The shapes come from ``eval_shape``, so
     nothing runs or compiles: it keeps these tests fast."""
-    return random_params(module.init, *args, seed=seed)
+    return random_params(module.init, *map(partial(host_graph, module), args), seed=seed)
+
+
+def host_graph(module: Any, graph: Any) -> Any:
+    """The dense backend's grid is built on the host: convert graphs before tracing."""
+    dense = getattr(module, "backend", None) == "dense" and isinstance(graph, RMGraph)
+    return to_dense(graph) if dense else graph
 
 
 def random_params(init_fn: Any, *args: Any, seed: int = 0) -> Any:
@@ -79,11 +86,12 @@ def random_params(init_fn: Any, *args: Any, seed: int = 0) -> Any:
 
 
 def encode(encoder: RMEncoder, params: Any, graph: RMGraph) -> np.ndarray:
+    graph = host_graph(encoder, graph)
     return np.asarray(encoder.apply(params, graph, method=RMEncoder.encode_nodes))
 
 
 def embed(encoder: RMEncoder, params: Any, graph: RMGraph, state: Any) -> np.ndarray:
-    return np.asarray(encoder.apply(params, graph, state))
+    return np.asarray(encoder.apply(params, host_graph(encoder, graph), state))
 
 
 def init_apply(encoder: RMEncoder, graph: RMGraph) -> tuple[Any, np.ndarray]:
@@ -182,7 +190,7 @@ def numpy_params(params: Any) -> Any:
 
 
 def apply_layer(layer: Any, graph: RMGraph, backend: str, seed: int = 1) -> tuple[Any, Any]:
-    edges = Edges.from_graph(graph, backend)
+    edges = make_edges(graph, backend)
     x = jnp.asarray(graph.node_features)
     params = random_params(lambda key, x: layer.init(key, x, edges), x, seed=seed)
     return params, layer.apply(params, x, edges)
@@ -219,7 +227,7 @@ def test_gat_hand_computed_two_nodes() -> None:
     expected_1 = (1.0 + np.e * 2.0) / (1.0 + np.e) + 0.25
     for backend in BACKENDS:
         out = GATLayer(1).apply(
-            params, jnp.asarray(graph.node_features), Edges.from_graph(graph, backend)
+            params, jnp.asarray(graph.node_features), make_edges(graph, backend)
         )
         np.testing.assert_allclose(np.asarray(out)[:, 0], [1.0 + 0.25, expected_1], rtol=1e-6)
 
@@ -326,7 +334,7 @@ def test_layers_match_torch_geometric(kind: str, heads: int, concat: bool) -> No
     layer = {"gat": GATLayer, "gatv2": GATv2Layer}.get(kind)
     module = layer(5, heads=heads, concat=concat) if layer else GINELayer(6)
     for backend in BACKENDS:
-        edges = Edges.from_graph(graph, backend)
+        edges = make_edges(graph, backend)
         out = module.apply(params, jnp.asarray(graph.node_features), edges)
         np.testing.assert_allclose(np.asarray(out), expected, **TOL)
 
@@ -408,7 +416,8 @@ def test_backends_agree() -> None:
         for backend in BACKENDS:
             encoder = RMEncoder(layer=layer, heads=2, backend=backend, edge_features_in="all")
             outs.append(init_apply(encoder, graph)[1])
-        np.testing.assert_allclose(outs[0], outs[1], **TOL)
+        for out in outs[1:]:
+            np.testing.assert_allclose(out, outs[0], **TOL)
 
 
 def test_dropout_only_when_not_deterministic() -> None:

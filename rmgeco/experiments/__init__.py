@@ -1,0 +1,1 @@
+"""Transfer experiments: protocol, metrics, results store, presets."""

@@ -1,0 +1,325 @@
+"""The results store of one experiment: ``runs/<experiment>/`` (see ``docs/experiments.md``).
+
+Layout: ``manifest.json`` (config, its hash, seeds, context sets, versions, git commit,
+creation time); ``units/<file name>.csv`` and ``units/<file name>.done`` (one work unit's
+evaluation rows and its done marker); ``blobs/<file name>/<blob>`` (a unit's binary
+artifacts); ``evals.csv``, ``metrics.csv`` and ``summary.md``. Every write is a temporary
+file in the same folder, then a rename; a unit's marker is written last, so a unit killed
+while saving is not done and is redone on resume.
+
+A unit name becomes a file name by replacing each ``/`` with ``__`` and every other character
+outside ``A-Z a-z 0-9 . _ + = , -`` with ``_`` (and a leading ``.`` with ``_``). Two names with
+the same file name (ignoring case) in one store are refused.
+
+CSV cells: ``None`` is empty, floats are ``repr`` (shortest round trip; ``nan``, ``inf``),
+bools ``True``/``False``. :func:`read_table` types them back: empty -> ``None``, then bool,
+int, float, else ``str``; the text columns (:data:`TEXT_COLUMNS`) are always ``str``.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import json
+import os
+import platform
+import re
+import subprocess
+from collections.abc import Iterable, Mapping, Sequence
+from datetime import UTC, datetime
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+from rmgeco.atomic import write_bytes_atomic, write_text_atomic
+
+MANIFEST, EVALS, METRICS, SUMMARY, UNITS, BLOBS = (
+    "manifest.json", "evals.csv", "metrics.csv", "summary.md", "units", "blobs",
+)  # fmt: skip
+EVAL_COLUMNS = ("phase", "variant", "source_size", "sector_size", "seed", "step",
+                "context_set", "context", "return", "success", "length")  # fmt: skip
+"""The first columns of ``evals.csv``, in order; a row's other keys follow them."""
+METRIC_COLUMNS = ("variant", "metric", "statistic", "value")
+TEXT_COLUMNS = frozenset({"phase", "variant", "context_set", "metric", "statistic"})
+PACKAGES = ("rmgeco", "jax", "flax", "optax", "numpy")
+_UNSAFE = re.compile(r"[^A-Za-z0-9._+=,-]")
+_BLOB_NAME = re.compile(r"[A-Za-z0-9_+=,-][A-Za-z0-9._+=,-]*")
+_INT = re.compile(r"[-+]?[0-9]+")
+_FLOAT = re.compile(r"[-+]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][-+]?[0-9]+)?|[-+]?(nan|inf)")
+
+
+class StoreError(ValueError):
+    """A results folder that cannot be used as asked; the message says why and what to do."""
+
+
+def canonical_json(value: Any) -> str:
+    """Sorted keys, no spaces, no NaN: the same value always gives the same text."""
+    try:
+        return json.dumps(value, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    except (TypeError, ValueError) as error:
+        raise StoreError(f"not JSON-able (finite numbers, str, lists, dicts): {error}") from None
+
+
+def config_hash(config: Mapping[str, Any]) -> str:
+    """sha256 (hex) of the config's canonical JSON: what identifies an experiment."""
+    return hashlib.sha256(canonical_json(dict(config)).encode()).hexdigest()
+
+
+def unit_file_name(unit: str) -> str:
+    """The file name of a unit (see the module docstring): ``a/b c`` -> ``a__b_c``."""
+    if not isinstance(unit, str) or not unit:
+        raise StoreError(f"a unit name is a non-empty str, not {unit!r}")
+    safe = "__".join(_UNSAFE.sub("_", part) for part in unit.split("/"))
+    safe = "_" + safe[1:] if safe.startswith(".") else safe
+    if len(safe) > 200:
+        raise StoreError(f"unit name longer than 200 characters: {unit!r}")
+    return safe
+
+
+def _version(package: str) -> str | None:
+    try:
+        return metadata.version(package)
+    except metadata.PackageNotFoundError:
+        return None
+
+
+def package_versions() -> dict[str, str | None]:
+    """Installed versions of :data:`PACKAGES` (``None`` where one is not installed)."""
+    return {package: _version(package) for package in PACKAGES}
+
+
+def _git(*args: str) -> str | None:
+    env = {**os.environ, "GIT_OPTIONAL_LOCKS": "0"}  # read only: no index refresh
+    try:
+        done = subprocess.run(["git", *args], cwd=Path(__file__).parent, env=env,
+                              capture_output=True, text=True, timeout=10, check=False)  # fmt: skip
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return done.stdout.strip() if done.returncode == 0 else None
+
+
+def git_state() -> tuple[str | None, bool | None]:
+    """The commit of the package's checkout and whether tracked files differ from it
+    (``None, None`` outside a git checkout or without git)."""
+    commit = _git("rev-parse", "HEAD")
+    status = _git("status", "--porcelain", "--untracked-files=no") if commit else None
+    return commit, (None if status is None else bool(status))
+
+
+def _cell(value: Any) -> str:
+    if hasattr(value, "item") and not isinstance(value, str | bytes):
+        value = value.item()  # numpy scalars and 0-d arrays
+    if value is None:
+        return ""
+    if isinstance(value, bool | int | str):
+        return str(value)
+    if isinstance(value, float):
+        return repr(value)
+    raise StoreError(f"a table cell is None, bool, int, float or str, not {value!r}")
+
+
+def _table(rows: Iterable[Mapping[str, Any]], fixed: Sequence[str], what: str) -> str:
+    rows = list(rows)
+    extras: dict[str, None] = {}
+    for index, row in enumerate(rows):
+        missing = [column for column in fixed if column not in row]
+        if missing:
+            raise StoreError(f"{what} row {index} lacks column(s) {missing}: {dict(row)}")
+        extras.update((key, None) for key in row if key not in fixed)
+    columns = [*fixed, *extras]
+    text = io.StringIO()
+    writer = csv.writer(text, lineterminator="\n")
+    writer.writerow(columns)
+    writer.writerows([_cell(row.get(column)) for column in columns] for row in rows)
+    return text.getvalue()
+
+
+def _parse(text: str, column: str) -> Any:
+    if column in TEXT_COLUMNS:
+        return text
+    if text == "":
+        return None
+    if text in ("True", "False"):
+        return text == "True"
+    if _INT.fullmatch(text):
+        return int(text)
+    return float(text) if _FLOAT.fullmatch(text) else text
+
+
+def read_table(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
+    """A CSV written by the store as a list of dicts, typed (see the module docstring)."""
+    reader = csv.DictReader(io.StringIO(Path(path).read_bytes().decode("utf-8")))
+    return [{key: _parse(value, key) for key, value in row.items()} for row in reader]
+
+
+def _differences(old: Mapping[str, Any], new: Mapping[str, Any]) -> list[str]:
+    return [key for key in sorted({*old, *new}) if (key in old) != (key in new)
+            or canonical_json(old.get(key)) != canonical_json(new.get(key))]  # fmt: skip
+
+
+class ResultsStore:
+    """One experiment's folder. Open it with :meth:`open` (to run) or :meth:`load` (to read)."""
+
+    def __init__(self, folder: Path, manifest: dict[str, Any]) -> None:
+        self.folder, self.manifest = folder, manifest
+        (folder / UNITS).mkdir(exist_ok=True)
+        self._names: dict[str, str] = {}  # casefolded file name -> unit name
+        for marker in sorted((folder / UNITS).glob("*.done")):
+            self._file_name(json.loads(marker.read_text())["unit"])
+
+    @classmethod
+    def open(
+        cls, folder: str | os.PathLike[str], config: Mapping[str, Any], *,
+        seeds: Sequence[int] = (), context_sets: Any = None, resume: bool = False,
+    ) -> ResultsStore:  # fmt: skip
+        """Create the experiment in ``folder`` (absent or empty), or continue it there with
+        ``resume`` (same config, seeds and context sets); anything else is refused."""
+        folder = Path(folder)
+        plain: dict[str, Any] = json.loads(canonical_json(dict(config)))  # tuples -> lists
+        seeds, context_sets = (json.loads(canonical_json(v)) for v in (list(seeds), context_sets))
+        digest = config_hash(plain)
+        if (folder / MANIFEST).exists():
+            store = cls.load(folder)
+            store._check(plain, digest, {"seeds": seeds, "context_sets": context_sets})
+            if not resume:
+                raise StoreError(f"{folder} already holds this experiment (config "
+                                 f"{digest[:12]}): pass --resume to continue it, or choose "
+                                 "another --out")  # fmt: skip
+            return store
+        if folder.exists() and (not folder.is_dir() or any(
+                not p.name.endswith(".tmp") for p in folder.iterdir())):  # fmt: skip
+            raise StoreError(f"{folder} exists, is not empty and has no {MANIFEST}: it is not "
+                             "a results folder; choose another --out")  # fmt: skip
+        folder.mkdir(parents=True, exist_ok=True)
+        commit, dirty = git_state()
+        manifest = {
+            "config_hash": digest, "config": plain, "seeds": seeds,
+            "context_sets": context_sets, "versions": package_versions(),
+            "python": platform.python_version(), "git_commit": commit, "git_dirty": dirty,
+            "created": datetime.now(UTC).isoformat(timespec="seconds"),
+        }  # fmt: skip
+        write_text_atomic(folder / MANIFEST, json.dumps(manifest, indent=2) + "\n")
+        return cls(folder, manifest)
+
+    @classmethod
+    def load(cls, folder: str | os.PathLike[str]) -> ResultsStore:
+        """An existing experiment's store, e.g. for plots and metrics."""
+        folder = Path(folder)
+        try:
+            manifest = json.loads((folder / MANIFEST).read_text())
+        except FileNotFoundError:
+            raise StoreError(f"{folder} has no {MANIFEST}: not a results folder") from None
+        return cls(folder, manifest)
+
+    def _check(self, config: dict[str, Any], digest: str, others: dict[str, Any]) -> None:
+        if digest != self.manifest["config_hash"]:
+            keys = _differences(self.manifest["config"], config)
+            problem = f"config keys that differ: {', '.join(keys)}"
+        else:
+            keys = [key for key, value in others.items()
+                    if canonical_json(value) != canonical_json(self.manifest.get(key))]  # fmt: skip
+            problem = f"same config, but differing {' and '.join(keys)}"
+        if keys:
+            raise StoreError(f"{self.folder} holds another experiment (config "
+                             f"{self.manifest['config_hash'][:12]}; {problem}); it is never "
+                             "overwritten: choose another --out")  # fmt: skip
+
+    def _file_name(self, unit: str) -> str:
+        safe = unit_file_name(unit)
+        other = self._names.setdefault(safe.casefold(), unit)
+        if other != unit:
+            raise StoreError(f"unit names {other!r} and {unit!r} have the same file name "
+                             f"{safe!r} in {self.folder}; rename one")  # fmt: skip
+        return safe
+
+    def _paths(self, unit: str) -> tuple[Path, Path]:
+        safe = self._file_name(unit)
+        return self.folder / UNITS / f"{safe}.csv", self.folder / UNITS / f"{safe}.done"
+
+    def is_done(self, unit: str) -> bool:
+        """Whether ``unit`` was saved completely (its rows and its done marker)."""
+        table, marker = self._paths(unit)
+        return marker.exists() and table.exists()
+
+    def done_units(self) -> list[str]:
+        """The names of the done units, sorted."""
+        names = (json.loads(m.read_text())["unit"] for m in (self.folder / UNITS).glob("*.done"))
+        return sorted(name for name in names if self.is_done(name))
+
+    def save_unit(
+        self, unit: str, rows: Iterable[Mapping[str, Any]],
+        extra_files: Mapping[str, bytes] | None = None,
+    ) -> None:  # fmt: skip
+        """Save a unit's evaluation rows (each with every :data:`EVAL_COLUMNS` key; values
+        may be ``None``) and its blobs (``extra_files``: name -> bytes), then mark it done."""
+        if self.is_done(unit):
+            raise StoreError(f"unit {unit!r} is already done in {self.folder}; results are "
+                             "never overwritten")  # fmt: skip
+        text = _table(rows, EVAL_COLUMNS, f"unit {unit!r}: evaluation")
+        for name, data in (extra_files or {}).items():
+            self._write_blob(unit, name, data)
+        table, marker = self._paths(unit)
+        write_text_atomic(table, text)
+        digest = hashlib.sha256(text.encode()).hexdigest()
+        done = {"unit": unit, "csv_sha256": digest, "blobs": sorted(extra_files or {})}
+        write_text_atomic(marker, json.dumps(done, indent=2) + "\n")  # last: done
+
+    def _blob_path(self, unit: str, name: str) -> Path:
+        if not isinstance(name, str) or not _BLOB_NAME.fullmatch(name):
+            raise StoreError(f"a blob name is a plain file name ({_BLOB_NAME.pattern}), "
+                             f"not {name!r}")  # fmt: skip
+        return self.folder / BLOBS / self._file_name(unit) / name
+
+    def _write_blob(self, unit: str, name: str, data: bytes) -> None:
+        path = self._blob_path(unit, name)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_bytes_atomic(path, bytes(data))
+
+    def save_blob(self, unit: str, name: str, data: bytes) -> None:
+        """Save a binary artifact of an unfinished unit (e.g. a source agent's best params);
+        save blobs before :meth:`save_unit` (or pass them as its ``extra_files``)."""
+        if self.is_done(unit):
+            raise StoreError(f"unit {unit!r} is already done in {self.folder}; its blobs are "
+                             "never overwritten: pass them to save_unit")  # fmt: skip
+        self._write_blob(unit, name, data)
+
+    def load_blob(self, unit: str, name: str) -> bytes:
+        """A blob saved with :meth:`save_blob` or as one of :meth:`save_unit`'s files."""
+        path = self._blob_path(unit, name)
+        if not path.exists():
+            raise StoreError(f"no blob {name!r} of unit {unit!r} in {self.folder}")
+        return path.read_bytes()
+
+    def write_evals(self) -> Path:
+        """Rebuild ``evals.csv`` from the done units: units sorted by name, each unit's rows
+        in its order; columns :data:`EVAL_COLUMNS`, then the others in first-seen order."""
+        tables = []
+        for unit in self.done_units():
+            table, marker = self._paths(unit)
+            data = table.read_bytes()
+            if hashlib.sha256(data).hexdigest() != json.loads(marker.read_text())["csv_sha256"]:
+                raise StoreError(f"{table} differs from what was saved; remove it and its "
+                                 ".done marker to redo the unit")  # fmt: skip
+            tables.append(list(csv.DictReader(io.StringIO(data.decode("utf-8")))))
+        text = _table([row for rows in tables for row in rows], EVAL_COLUMNS, EVALS)
+        write_text_atomic(self.folder / EVALS, text)
+        return self.folder / EVALS
+
+    def read_evals(self) -> list[dict[str, Any]]:
+        """``evals.csv`` as typed rows (see :func:`read_table`)."""
+        return read_table(self.folder / EVALS)
+
+    def write_metrics(self, rows: Iterable[Mapping[str, Any]]) -> Path:
+        """``metrics.csv``: one row per variant, metric, statistic (with ``value``), plus any
+        other columns, in first-seen order."""
+        write_text_atomic(self.folder / METRICS, _table(rows, METRIC_COLUMNS, METRICS))
+        return self.folder / METRICS
+
+    def read_metrics(self) -> list[dict[str, Any]]:
+        return read_table(self.folder / METRICS)
+
+    def write_summary(self, text: str) -> Path:
+        """``summary.md``."""
+        write_text_atomic(self.folder / SUMMARY, text)
+        return self.folder / SUMMARY
