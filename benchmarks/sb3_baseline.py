@@ -76,6 +76,7 @@ def paper_config() -> TrainConfig:
     return TrainConfig(
         dqn=PAPER, abstract_state=True, abstract_state_kind="labels", reward_shaping=True,
         geco=True, gnn_features="paper", gnn_hidden=HIDDEN, gnn_depth=3, gnn_dropout=0.5,
+        gnn_backend="segment",  # PyG reads edge lists
     )  # fmt: skip
 
 

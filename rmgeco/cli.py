@@ -10,7 +10,7 @@ import tyro
 
 COMMANDS = {
     "play": "drive a taxi from the keyboard on any named map",
-    "bench": "throughput benchmarks: `rmgeco bench env [--json]`",
+    "bench": "throughput benchmarks: `rmgeco bench env|train [--json]`",
     "demo": "a scripted episode on the paper's 4x4 map, printed with its return",
     "rm": "reward machines: `rmgeco rm show --setting gn --sector-size 2 [--out rm.png]`",
     "contexts": "context sets: `rmgeco contexts sample --space obstacles --out contexts.json`",
@@ -35,17 +35,30 @@ def _play(args: list[str]) -> int:
 
 
 def _bench(args: list[str]) -> int:
-    if not args or args[0] != "env":
+    if not args or args[0] not in {"env", "train"}:
         print(
-            "usage: rmgeco bench env [--json] [options]; `rmgeco bench env --help`", file=sys.stderr
+            "usage: rmgeco bench {env,train} [--json] [options]; `rmgeco bench env --help`",
+            file=sys.stderr,
         )
         return 2
-    # Split the batch over one XLA host device per core; the flag must precede JAX's start.
+    # Split the work over one XLA host device per core; the flag must precede JAX's start.
     os.environ.setdefault("XLA_FLAGS", f"--xla_force_host_platform_device_count={os.cpu_count()}")
-    from rmgeco.bench.env_bench import EnvBenchConfig, check_sizes, run_env_bench
-
     as_json = "--json" in args
     rest = [a for a in args[1:] if a != "--json"]
+    if args[0] == "train":
+        from rmgeco.bench.train_bench import TrainBenchConfig, format_table, run_train_bench
+
+        train_config = tyro.cli(
+            TrainBenchConfig, args=rest, prog="rmgeco bench train",
+            description="Training throughput of plain DQN, AS+RS and AS+RS+GECO (paper "
+            "hyperparameters, GN 4x4, 10 obstacles contexts, 15 seeds) and the SB3 baseline; "
+            "--json prints one JSON object.",
+        )  # fmt: skip
+        result = run_train_bench(train_config)
+        print(json.dumps(result) if as_json else format_table(result))
+        return 0
+    from rmgeco.bench.env_bench import EnvBenchConfig, check_sizes, run_env_bench
+
     config = tyro.cli(
         EnvBenchConfig,
         args=rest,
@@ -53,13 +66,14 @@ def _bench(args: list[str]) -> int:
         description="Environment throughput; --json prints one JSON object.",
     )
     check_sizes(config)
-    result = run_env_bench(config)
+    env_result = run_env_bench(config)
     if as_json:
-        print(json.dumps(result))
+        print(json.dumps(env_result))
     else:
         for name in ("batched_steps_per_s", "single_steps_per_s", "gymnasium_steps_per_s"):
-            print(f"{name:<24} {result[name]:>14,}")
-        print(f"(original environment: about {result['original_reference_steps_per_s']:,} steps/s)")
+            print(f"{name:<24} {env_result[name]:>14,}")
+        reference = env_result["original_reference_steps_per_s"]
+        print(f"(original environment: about {reference:,} steps/s)")
     return 0
 
 

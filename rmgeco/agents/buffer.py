@@ -81,8 +81,23 @@ def add_batch(buffer: ReplayBuffer, transitions: Any) -> ReplayBuffer:
 
 
 def add(buffer: ReplayBuffer, transition: Any) -> ReplayBuffer:
-    """Write one (unbatched) transition, overwriting the oldest once the buffer is full."""
-    return add_batch(buffer, jax.tree.map(lambda leaf: jnp.asarray(leaf)[None], transition))
+    """Write one (unbatched) transition, overwriting the oldest once the buffer is full.
+
+    One ``dynamic_update_slice`` per leaf, which XLA does in place. (Going through
+    ``add_batch`` (flashbax's add) made XLA copy the whole storage on every step when a
+    device held one seed: 27 steps/s instead of ~17,000 with the paper's 1e6 slots.)"""
+    storage = jax.tree.map(
+        lambda store, leaf: jax.lax.dynamic_update_index_in_dim(
+            store, jnp.asarray(leaf, store.dtype), buffer.index, 0
+        ),
+        buffer.storage,
+        transition,
+    )
+    return ReplayBuffer(
+        storage=storage,
+        index=(buffer.index + 1) % buffer.capacity,
+        size=jnp.minimum(buffer.size + 1, buffer.capacity).astype(jnp.int32),
+    )
 
 
 def sample(buffer: ReplayBuffer, key: jax.Array, batch_size: int) -> Any:

@@ -26,6 +26,7 @@ from rmgeco.agents.train import (
     encode_bank,
     new_episode,
     rm_transition,
+    run_seeds,
     seed_parallel,
 )
 from rmgeco.agents.train_config import ContextArrays, Setup
@@ -161,7 +162,7 @@ class Evaluator:
         self.max_steps = horizon(self.sets)
         self.contexts, self.slices = concatenate(self.sets)
         self._run = jax.jit(
-            seed_parallel(self._batch, (None, 0, 0), 0, self.setup.config.num_seeds)
+            seed_parallel(self._batch, (None, 0, 0), 0, run_seeds(self.setup.config.num_seeds))
         )
 
     def __call__(self, params: dqn.Params, keys: jax.Array) -> dict[str, EvalResult]:

@@ -31,7 +31,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 
 from rmgeco.agents import checkpoint, dqn
 from rmgeco.agents.evaluate import EvalResult, Evaluator, eval_table
-from rmgeco.agents.train import ChunkStats, Trainer, TrainState, seed_keys
+from rmgeco.agents.train import ChunkStats, Trainer, TrainState, pad_seeds, run_seeds, seed_keys
 from rmgeco.agents.train_config import ContextArrays, Setup, TrainConfig, make_setup
 from rmgeco.atomic import write_text_atomic
 from rmgeco.tasks.contexts import ContextSet
@@ -92,6 +92,7 @@ class Results:
     train_rows: list[dict[str, Any]]
     """One row per (chunk end step, seed): training episodes and update diagnostics."""
     state: TrainState
+    """The final train state (with any padding seeds: see ``train.run_seeds``)."""
     best_params: dqn.Params
     """Each seed's parameters at its best mean source return (seed-batched)."""
     early: EarlyStopping
@@ -222,10 +223,10 @@ class Runner:
         """Train from step 0 (or the checkpoint, with ``resume``); see the module docstring."""
         config = self._check(config or self.setup.config)
         start_compile = _compile_seconds[0]
-        keys = seed_keys(config)
+        keys = pad_seeds(seed_keys(config), run_seeds(config.num_seeds))
         state = self.trainer.init(keys, embed_params)
         best = jax.tree.map(jnp.copy, state.agent.params)
-        run = _Run(state, best, EarlyStopping.start(config.num_seeds), [], [])
+        run = _Run(state, best, EarlyStopping.start(len(keys)), [], [])
         folder = Path(config.checkpoint_dir) if config.checkpoint_dir else None
         if folder is not None and config.resume and (folder / checkpoint.CHECKPOINT).exists():
             run = _resume(folder, run)
@@ -236,8 +237,8 @@ class Runner:
         timings["steps_per_second"] = timings.pop("steps") / steady if steady else 0.0
         timings["compile_seconds"] = _compile_seconds[0] - start_compile
         timings["devices"] = float(self.trainer.devices if self.trainer.sharded else 1)
-        return Results(config, run.eval_rows, run.train_rows, run.state, run.best, run.early,
-                       timings)  # fmt: skip
+        return _real_seeds(Results(config, run.eval_rows, run.train_rows, run.state, run.best,
+                                   run.early, timings))  # fmt: skip
 
     def _check(self, config: TrainConfig) -> TrainConfig:
         program = dataclasses.replace(
@@ -246,6 +247,19 @@ class Runner:
         if program != self.setup.config:
             raise ValueError("config differs from the runner's beyond LOOP_FIELDS")
         return config
+
+
+def _real_seeds(results: Results) -> Results:
+    """Results without the padding seeds (copies of the last seed; ``state`` keeps them)."""
+    n = results.config.num_seeds
+    early = EarlyStopping(**{k: v[:n] for k, v in dataclasses.asdict(results.early).items()})
+    return dataclasses.replace(
+        results,
+        eval_rows=[row for row in results.eval_rows if row["seed"] < n],
+        train_rows=[row for row in results.train_rows if row["seed"] < n],
+        best_params=jax.tree.map(lambda leaf: leaf[:n], results.best_params),
+        early=early,
+    )
 
 
 class _Loop:

@@ -4,8 +4,10 @@ One run is a pure function of a PRNG key: ``Trainer.init(keys)`` then ``Trainer.
 repeatedly, each a ``lax.scan`` over ``eval_interval`` steps under ``jit``. Seeds are a
 leading axis of every :class:`TrainState` leaf except ``step``, which all seeds share and
 which stays unbatched so that the update schedule's ``lax.cond`` is a real branch. With more
-than one local device dividing ``num_seeds``, the seed axis is split over them with
-``jax.shard_map`` (no communication: each device runs its seeds); otherwise one device.
+than one local device, the seed axis is split over them with ``jax.shard_map`` (no
+communication: each device runs its seeds). When the devices do not divide ``num_seeds``
+(the paper's 15 seeds on 2 devices), the run is padded with copies of the last seed's key
+(:func:`run_seeds`): those copies repeat that seed bit for bit and are dropped from results.
 
 Each step of each seed: epsilon-greedy action on ``Inputs(obs, [AS], [GECO embedding])`` ->
 ``env.step`` -> labels of the next state -> RM step -> learning reward (the env's, or with RS
@@ -17,7 +19,6 @@ is drawn uniformly, the env reset and the RM started from the first label.
 from __future__ import annotations
 
 import collections
-import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -32,7 +33,7 @@ from rmgeco.agents.train_config import ContextArrays, Setup, TrainConfig, agent_
 from rmgeco.env.config import Event
 from rmgeco.rm.compiled import RMBank, bank_start_state, bank_step
 
-__all__ = ["ChunkStats", "Setup", "TrainConfig", "TrainState", "Trainer", "seed_keys"]
+__all__ = ["ChunkStats", "Setup", "TrainConfig", "TrainState", "Trainer", "run_seeds", "seed_keys"]
 
 
 class TrainState(struct.PyTreeNode):
@@ -86,6 +87,19 @@ def seed_keys(config: TrainConfig) -> jax.Array:
     """One key per seed: run i's key is ``fold_in(key(config.seed), i)``, whatever the count."""
     root = jax.random.key(config.seed)
     return jax.vmap(jax.random.fold_in, (None, 0))(root, jnp.arange(config.num_seeds))
+
+
+def run_seeds(num_seeds: int) -> int:
+    """Seeds a run actually trains: ``num_seeds`` rounded up to a multiple of the local
+    devices, so that every device gets the same number."""
+    devices = jax.local_device_count()
+    return -(-num_seeds // devices) * devices
+
+
+def pad_seeds(keys: jax.Array, count: int) -> jax.Array:
+    """``keys`` with copies of the last one appended up to ``count``."""
+    extra = count - keys.shape[0]
+    return keys if extra <= 0 else jnp.concatenate([keys, jnp.repeat(keys[-1:], extra)])
 
 
 def _take(tree: Any, index: jax.Array) -> Any:
@@ -254,7 +268,8 @@ def init_state(
 
 def seed_parallel(fn: Callable, in_axes: Any, out_axes: Any, num_seeds: int) -> Callable:
     """``fn`` (already batched over seeds) split over the local devices with ``shard_map``
-    when there are several and they divide ``num_seeds``; ``fn`` itself otherwise.
+    when there are several and they divide ``num_seeds`` (:func:`run_seeds` makes them);
+    ``fn`` itself otherwise.
     ``in_axes`` / ``out_axes``: 0 for seed-batched parts, None for shared ones."""
     devices = jax.local_device_count()
     if devices == 1 or num_seeds % devices:
@@ -292,21 +307,23 @@ class Trainer:
                                jax.random.key(0))  # fmt: skip
         axes = self._axes = state_axes(shape)
         self.devices = jax.local_device_count()
-        self.sharded = self.devices > 1 and config.num_seeds % self.devices == 0
-        if self.devices > 1 and not self.sharded:
-            warnings.warn(
-                f"num_seeds={config.num_seeds} does not divide the {self.devices} local "
-                "devices: all seeds run on one device (vmap only)",
-                stacklevel=3,
-            )
-        init = seed_parallel(self._init_batch, (None, 0, None), axes, config.num_seeds)
-        chunk = seed_parallel(self._chunk_batch, (None, axes), (axes, 0), config.num_seeds)
+        self.sharded = self.devices > 1
+        self.num_run_seeds = run_seeds(config.num_seeds)
+        init = seed_parallel(self._init_batch, (None, 0, None), axes, self.num_run_seeds)
+        chunk = seed_parallel(self._chunk_batch, (None, axes), (axes, 0), self.num_run_seeds)
         self._init = jax.jit(init)
         self._chunk = jax.jit(chunk, donate_argnums=1)
 
     def init(self, keys: jax.Array, embed_params: Any = None) -> TrainState:
-        """Fresh runs, one per key; ``embed_params`` (shared) seeds the GNN, e.g. pretrained."""
-        return self._init(self.contexts, keys, embed_params)
+        """Fresh runs, one per key, padded to ``num_run_seeds`` (:func:`pad_seeds`);
+        ``embed_params`` (shared) seeds the GNN, e.g. pretrained."""
+        return self._init(self.contexts, pad_seeds(keys, self.num_run_seeds), embed_params)
+
+    def compile_chunk(self, state: TrainState) -> Callable[[TrainState], Any]:
+        """The chunk program compiled ahead of time for states like ``state`` (to time the
+        compilation apart); call it like :meth:`chunk`."""
+        compiled = self._chunk.lower(self.contexts, state).compile()
+        return lambda s: compiled(self.contexts, s)
 
     def chunk(self, state: TrainState) -> tuple[TrainState, ChunkStats]:
         """``eval_interval`` more steps of every seed; ``state`` is donated (consumed)."""

@@ -272,18 +272,20 @@ print(trainer.sharded, repr(actions))
 
 @pytest.mark.slow
 def test_seeds_split_over_two_host_devices_give_the_same_runs():
-    env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2"}
-
-    def run(seeds: int) -> str:
+    def run(seeds: int, devices: int) -> tuple[str, list]:
+        env = {**os.environ, "XLA_FLAGS": f"--xla_force_host_platform_device_count={devices}"}
         code = textwrap.dedent(SHARDED.format(seeds=seeds))
         done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
                               text=True, check=True)  # fmt: skip
-        return done.stdout.split()[0], done.stdout.split(maxsplit=1)[1]
+        return done.stdout.split()[0], json.loads(done.stdout.split(maxsplit=1)[1])
 
-    (sharded, actions), (unsharded, single) = run(2), run(3)
-    assert sharded == "True" and unsharded == "False"  # 3 seeds do not divide 2 devices
-    # epsilon is ~1 in the first chunk: the actions follow the keys, seed by seed
-    assert json.loads(actions)[:2] == json.loads(single)[:2]
+    (sharded, two), (padded, three), (single, one_device) = run(2, 2), run(3, 2), run(3, 1)
+    assert sharded == padded == "True" and single == "False"
+    # 3 seeds on 2 devices run as 4: the 4th repeats the 3rd bit for bit.
+    assert len(three) == 4 and three[3] == three[2] and len(one_device) == 3
+    # epsilon is ~1 in the first chunk: the actions follow the keys, seed by seed, whatever
+    # the devices.
+    assert three[:3] == one_device and two == three[:2]
 
 
 def _learn(mods: dict, steps: int):

@@ -1,0 +1,149 @@
+"""Training throughput: plain DQN, AS+RS and AS+RS+GECO, and the paper's SB3 stack beside them.
+
+The task is the one of the issue and of the paper's Fig. 3: Grid Navigation on the 4x4 map,
+10 source contexts of the ``obstacles`` space, 1x1 sectors, the ``paper`` hyperparameters,
+15 seeds trained at once (padded to a multiple of the host devices: see
+``rmgeco.agents.train.run_seeds``; only the real seeds are counted). Each variant is timed
+as the jitted training chunks alone (acting, RM, replay and learning included, no
+evaluation): compile seconds are the first chunk's lowering and compilation, steps/s the
+steady chunks after it. ``benchmarks/sb3_baseline.py`` (the ``sb3`` extra) runs the same task
+with Stable-Baselines3's DQN and a PyG GAT feature extractor in a subprocess, and the ratio is
+taken in the same run.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import subprocess
+import sys
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import jax
+
+from rmgeco.agents.config import PAPER
+from rmgeco.agents.train import Trainer, seed_keys
+from rmgeco.agents.train_config import TrainConfig, make_setup
+from rmgeco.tasks.contexts import get_context_space
+
+VARIANTS: dict[str, dict[str, bool]] = {
+    "plain": {},
+    "AS+RS": {"abstract_state": True, "reward_shaping": True},
+    "AS+RS+GECO": {"abstract_state": True, "reward_shaping": True, "geco": True},
+}
+SB3_SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "sb3_baseline.py"
+
+
+@dataclass(frozen=True)
+class TrainBenchConfig:
+    """Sizes of the training benchmark."""
+
+    steps: int = 20_000
+    """Environment steps per seed and variant, after the first (compiling) chunk."""
+    chunk: int = 5_000
+    """Environment steps per jitted chunk."""
+    seeds: int = 15
+    """Seeds trained together (the paper's 15)."""
+    num_source: int = 10
+    """Source contexts of the obstacles space."""
+    variants: tuple[str, ...] = tuple(VARIANTS)
+    """Which of plain, AS+RS, AS+RS+GECO to time."""
+    sb3_steps: int = 3_000
+    """Steps of the SB3 baseline (0 skips it; it also needs the sb3 extra)."""
+    sb3_threads: int = 1
+    """torch threads of the SB3 baseline (1 was its fastest on this 2-core machine)."""
+    seed: int = 0
+    """Root seed of the contexts and the runs."""
+
+    def __post_init__(self) -> None:
+        for name in ("steps", "chunk", "seeds", "num_source"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name}: {getattr(self, name)}; give a positive number")
+        if self.steps % self.chunk:
+            raise ValueError(f"steps {self.steps} must be a multiple of chunk {self.chunk}")
+        unknown = [v for v in self.variants if v not in VARIANTS]
+        if unknown:
+            raise ValueError(f"unknown variants {unknown}; allowed: {', '.join(VARIANTS)}")
+
+
+def time_variant(config: TrainBenchConfig, name: str) -> dict[str, float]:
+    """Compile seconds and aggregate env steps/s of one variant's training chunks."""
+    contexts = get_context_space("obstacles").sample(
+        "gn", config.num_source, 1, seed=config.seed, sector_size=1
+    )
+    train_config = TrainConfig(
+        dqn=PAPER, num_seeds=config.seeds, eval_interval=config.chunk,
+        total_steps=config.steps + config.chunk, seed=config.seed, progress=False,
+        **VARIANTS[name],
+    )  # fmt: skip
+    setup, source, _ = make_setup(train_config, contexts, ("source",))
+    trainer = Trainer(setup, source)
+    state = trainer.init(seed_keys(train_config))
+    began = time.perf_counter()
+    compiled = trainer.compile_chunk(state)
+    compile_seconds = time.perf_counter() - began
+    state, stats = compiled(state)
+    jax.block_until_ready(stats)
+    began = time.perf_counter()
+    for _ in range(config.steps // config.chunk):
+        state, stats = compiled(state)
+    jax.block_until_ready(stats)
+    seconds = time.perf_counter() - began
+    return {
+        "steps_per_s": config.steps * config.seeds / seconds,
+        "compile_seconds": compile_seconds,
+        "run_seeds": trainer.num_run_seeds,
+    }
+
+
+def sb3_baseline(config: TrainBenchConfig) -> dict[str, Any]:
+    """The SB3 + PyG run's result, or why there is none."""
+    if config.sb3_steps == 0:
+        return {"skipped": "sb3_steps=0"}
+    if not SB3_SCRIPT.exists():
+        return {"skipped": f"{SB3_SCRIPT} not found (it ships with the repository)"}
+    command = [sys.executable, str(SB3_SCRIPT), "--steps", str(config.sb3_steps), "--json",
+               "--threads", str(config.sb3_threads), "--seed", str(config.seed)]  # fmt: skip
+    done = subprocess.run(command, capture_output=True, text=True, check=False)
+    if done.returncode:
+        last = (done.stderr.strip().splitlines() or ["no output"])[-1]
+        return {"skipped": f"the SB3 baseline failed: {last}"}
+    result: dict[str, Any] = json.loads(done.stdout[done.stdout.find("{") :])
+    return result
+
+
+def run_train_bench(config: TrainBenchConfig) -> dict[str, Any]:
+    """Every variant, then the SB3 baseline and the ratios, as one JSON-ready dict."""
+    variants = {name: time_variant(config, name) for name in config.variants}
+    sb3 = sb3_baseline(config)
+    if "steps_per_s" in sb3:
+        for result in variants.values():
+            result["ratio_to_sb3"] = result["steps_per_s"] / sb3["steps_per_s"]
+    return {
+        "variants": variants,
+        "sb3": sb3,
+        "devices": jax.local_device_count(),
+        "backend": jax.default_backend(),
+        "jax_version": jax.__version__,
+        "config": asdict(config),
+        "dqn": dataclasses.asdict(PAPER),
+    }
+
+
+def format_table(result: dict[str, Any]) -> str:
+    """The result as a short text table."""
+    lines = [f"{'variant':<12} {'steps/s':>12} {'compile s':>10} {'x SB3':>8}"]
+    for name, row in result["variants"].items():
+        ratio = f"{row['ratio_to_sb3']:.0f}" if "ratio_to_sb3" in row else "-"
+        lines.append(
+            f"{name:<12} {row['steps_per_s']:>12,.0f} {row['compile_seconds']:>10.1f} {ratio:>8}"
+        )
+    sb3 = result["sb3"]
+    if "steps_per_s" in sb3:
+        lines.append(f"SB3 + PyG GAT (AS+RS+GECO): {sb3['steps_per_s']:,.0f} steps/s")
+    else:
+        lines.append(f"SB3 baseline: {sb3['skipped']}")
+    return "\n".join(lines)
