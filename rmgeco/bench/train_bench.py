@@ -77,8 +77,8 @@ def time_variant(config: TrainBenchConfig, name: str) -> dict[str, float]:
     train_config = TrainConfig(
         dqn=PAPER, num_seeds=config.seeds, eval_interval=config.chunk,
         total_steps=config.steps + config.chunk, seed=config.seed, progress=False,
-        **VARIANTS[name],
     )  # fmt: skip
+    train_config = dataclasses.replace(train_config, **VARIANTS[name])
     setup, source, _ = make_setup(train_config, contexts, ("source",))
     trainer = Trainer(setup, source)
     state = trainer.init(seed_keys(train_config))
