@@ -29,7 +29,7 @@ from rmgeco.agents.train import Trainer, seed_keys
 from rmgeco.agents.train_config import TrainConfig, make_setup
 from rmgeco.tasks.contexts import get_context_space
 
-VARIANTS: dict[str, dict[str, bool]] = {
+VARIANTS: dict[str, dict[str, Any]] = {
     "plain": {},
     "AS+RS": {"abstract_state": True, "reward_shaping": True},
     "AS+RS+GECO": {"abstract_state": True, "reward_shaping": True, "geco": True},
