@@ -1,4 +1,5 @@
-"""The ``rmgeco`` command: ``rmgeco play | bench env | demo | rm show | contexts sample``."""
+"""The ``rmgeco`` command: ``rmgeco play | train | bench env|train | demo | rm show |
+contexts sample``."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ import tyro
 
 COMMANDS = {
     "play": "drive a taxi from the keyboard on any named map",
+    "train": "train one configuration: `rmgeco train --mods AS RS GECO --seeds 4 --out runs/x`",
     "bench": "throughput benchmarks: `rmgeco bench env|train [--json]`",
     "demo": "a scripted episode on the paper's 4x4 map, printed with its return",
     "rm": "reward machines: `rmgeco rm show --setting gn --sector-size 2 [--out rm.png]`",
@@ -77,6 +79,19 @@ def _bench(args: list[str]) -> int:
     return 0
 
 
+def _train(args: list[str]) -> int:
+    os.environ.setdefault("XLA_FLAGS", f"--xla_force_host_platform_device_count={os.cpu_count()}")
+    from rmgeco.commands.train_cmd import TrainCommand, run_train
+
+    command = tyro.cli(
+        TrainCommand, args=args, prog="rmgeco train",
+        description="Train DQN (with any of AS, RS, GECO) on a context set, all seeds at once, "
+        "evaluating greedily on the source and target contexts.",
+    )  # fmt: skip
+    print(run_train(command)[1])
+    return 0
+
+
 def _rm(args: list[str]) -> int:
     if not args or args[0] != "show":
         print("usage: rmgeco rm show [options]; `rmgeco rm show --help`", file=sys.stderr)
@@ -126,7 +141,14 @@ def main(argv: list[str] | None = None) -> int:
         print(_usage())
         return 0
     command, rest = args[0], args[1:]
-    handlers = {"play": _play, "bench": _bench, "demo": _demo, "rm": _rm, "contexts": _contexts}
+    handlers = {
+        "play": _play,
+        "train": _train,
+        "bench": _bench,
+        "demo": _demo,
+        "rm": _rm,
+        "contexts": _contexts,
+    }
     if command not in handlers:
         print(f"unknown command {command!r}\n{_usage()}", file=sys.stderr)
         return 2

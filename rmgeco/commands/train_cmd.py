@@ -1,0 +1,111 @@
+"""``rmgeco train``: train one configuration on a drawn (or saved) context set, many seeds.
+
+Writes to ``--out``: ``contexts.json`` (the context set), ``eval.csv`` (one row per step,
+seed, context set and context: greedy return, success, length), ``train.csv`` (per chunk and
+seed: training episodes and update diagnostics), ``summary.json`` (config, timings, best
+steps), and checkpoints (``checkpoint/``) from which ``--resume`` continues bit for bit.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+
+from rmgeco.agents.config import preset
+from rmgeco.agents.mods import mod_fields, variant_name
+from rmgeco.agents.runner import Results, train
+from rmgeco.agents.train_config import TrainConfig
+from rmgeco.commands.rm_show import parse_sector_size
+from rmgeco.tasks.contexts import ContextSet, get_context_space
+
+
+@dataclass(frozen=True)
+class TrainCommand:
+    """What to train, on which contexts, and where to write it."""
+
+    setting: str = "gn"
+    """Task setting: gn, ap, pd or pdfc."""
+    context_space: str = "obstacles"
+    """Context space: obstacles, fixed-entities or changing-entities."""
+    num_source: int = 10
+    """Source contexts (trained on)."""
+    num_target: int = 1
+    """Target contexts (evaluated on as well)."""
+    sector_size: str = "1"
+    """Sector side in cells of the reward machines, or 'whole'."""
+    context_seed: int = 0
+    """Seed of the context draw."""
+    contexts: Path | None = None
+    """A saved context set (rmgeco contexts sample) instead of drawing one."""
+    mods: tuple[str, ...] = ()
+    """Modifications: any of AS RS GECO GECOUPT (none: plain DQN)."""
+    preset: str = "default"
+    """DQN hyperparameters: 'default' (learns) or 'paper' (the original's exactly)."""
+    seeds: int = 4
+    """Independent runs trained together."""
+    seed: int = 0
+    """Root seed of the runs."""
+    steps: int = 100_000
+    """Environment steps per seed."""
+    eval_interval: int = 5_000
+    """Steps between greedy evaluations (and the jitted chunk length)."""
+    eval_episodes: int = 10
+    """Greedy episodes per context at each evaluation."""
+    gnn_readout: str = "current"
+    """GECO readout: current, mean or both."""
+    early_stopping_patience: int | None = None
+    """Stop a seed after this many evaluations without improvement (original: 10)."""
+    out: Path = Path("runs/train")
+    """Output folder."""
+    resume: bool = False
+    """Continue from the checkpoint in --out."""
+    progress: bool = True
+    """Show a progress bar."""
+
+    def train_config(self) -> TrainConfig:
+        """The TrainConfig these options describe."""
+        base = TrainConfig(
+            dqn=preset(self.preset), num_seeds=self.seeds, seed=self.seed,
+            total_steps=self.steps, eval_interval=self.eval_interval,
+            eval_episodes=self.eval_episodes, gnn_readout=self.gnn_readout,  # type: ignore[arg-type]
+            early_stopping_patience=self.early_stopping_patience,
+            checkpoint_dir=str(self.out / "checkpoint"), checkpoint_interval=self.eval_interval,
+            resume=self.resume, progress=self.progress,
+        )  # fmt: skip
+        return dataclasses.replace(base, **mod_fields(self.mods))
+
+    def context_set(self) -> ContextSet:
+        """The saved set, or one drawn from the options."""
+        if self.contexts is not None:
+            return ContextSet.load(self.contexts)
+        return get_context_space(self.context_space).sample(
+            self.setting, self.num_source, self.num_target, self.context_seed,
+            parse_sector_size(self.sector_size),
+        )  # fmt: skip
+
+
+def run_train(command: TrainCommand) -> tuple[Results, str]:
+    """Train, write everything to ``command.out``, and return a short report."""
+    config, contexts = command.train_config(), command.context_set()
+    saved = command.out / "contexts.json"
+    if saved.exists() and command.resume:
+        if ContextSet.load(saved).to_json() != contexts.to_json():
+            raise ValueError(f"{saved} holds other contexts than these options draw")
+    elif (command.out / "eval.csv").exists() and not command.resume:
+        raise ValueError(f"{command.out} holds a finished run: pass --resume or another --out")
+    command.out.mkdir(parents=True, exist_ok=True)
+    contexts.save(saved)
+    results = train(config, contexts)
+    results.save(command.out)
+    final = max(row["step"] for row in results.eval_rows)
+    report = [f"{variant_name(command.mods)} on {contexts.setting} / {contexts.space}: "
+              f"{config.num_seeds} seeds, {final:,} steps -> {command.out}"]  # fmt: skip
+    for name in ("source", "target"):
+        rows = [r for r in results.eval_rows if r["step"] == final and r["set"] == name]
+        if rows:
+            success = sum(r["success"] for r in rows) / len(rows)
+            ret = sum(r["return"] for r in rows) / len(rows)
+            report.append(f"  {name}: greedy success {success:.2f}, return {ret:.1f}")
+    report.append(f"  {results.timings['steps_per_second']:,.0f} env steps/s (all seeds)")
+    return results, "\n".join(report)

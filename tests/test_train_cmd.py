@@ -1,0 +1,52 @@
+"""`rmgeco train` end to end on a tiny problem, and the modification names."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import pytest
+
+from rmgeco.agents.mods import mod_fields, parse_mods, variant_name
+from rmgeco.cli import main
+
+TINY = ["--num-source", "1", "--num-target", "1", "--seeds", "2", "--eval-interval", "500",
+        "--eval-episodes", "2", "--no-progress"]  # fmt: skip
+
+
+def rows(folder: Path) -> list[dict[str, str]]:
+    with open(folder / "eval.csv") as handle:
+        return list(csv.DictReader(handle))
+
+
+def test_mods_parse_in_canonical_order_and_refuse_unknown_names() -> None:
+    assert parse_mods(["rs", "AS"]) == ("AS", "RS") and parse_mods("plain") == ()
+    assert variant_name("GECO+AS+RS") == "AS+RS+GECO" and variant_name([]) == "plain"
+    assert mod_fields("AS+GECOUPT") == {"abstract_state": True, "geco": True, "geco_frozen": True}
+    with pytest.raises(ValueError, match="unknown modifications \\['XX'\\]; allowed: AS, RS"):
+        parse_mods(["AS", "XX"])
+    with pytest.raises(ValueError, match="exclude"):
+        parse_mods("GECO+GECOUPT")
+
+
+@pytest.mark.slow
+def test_train_writes_evaluations_refuses_to_overwrite_and_resumes(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "run"
+    args = ["train", *TINY, "--mods", "AS", "RS", "--out", str(out)]
+    assert main([*args, "--steps", "1000"]) == 0
+    assert "AS+RS on gn / obstacles: 2 seeds, 1,000 steps" in capsys.readouterr().out
+    first = rows(out)
+    # steps 0, 500, 1000 x 2 seeds x (1 source + 1 target context)
+    assert len(first) == 3 * 2 * 2 and {r["set"] for r in first} == {"source", "target"}
+    assert {"contexts.json", "eval.csv", "train.csv", "summary.json"} <= {
+        p.name for p in out.iterdir()
+    }
+    assert main([*args, "--steps", "1000"]) == 2
+    assert "pass --resume" in capsys.readouterr().err
+    assert main([*args, "--steps", "1500", "--resume"]) == 0
+    resumed = rows(out)
+    assert resumed[: len(first)] == first  # the history is kept, not recomputed
+    assert sorted({int(r["step"]) for r in resumed}) == [0, 500, 1000, 1500]
+    assert len(resumed) == 4 * 2 * 2
