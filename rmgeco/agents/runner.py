@@ -31,6 +31,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 
 from rmgeco.agents import checkpoint, dqn
 from rmgeco.agents.evaluate import EvalResult, Evaluator, eval_table
+from rmgeco.agents.start import StartFrom
 from rmgeco.agents.train import ChunkStats, Trainer, TrainState, pad_seeds, run_seeds, seed_keys
 from rmgeco.agents.train_config import ContextArrays, Setup, TrainConfig, make_setup
 from rmgeco.atomic import write_text_atomic
@@ -219,12 +220,18 @@ class Runner:
         self.trainer = trainer or Trainer(setup, contexts)  # or one already compiled
         self.evaluator = Evaluator(setup, eval_sets, setup.config.eval_episodes)
 
-    def run(self, config: TrainConfig | None = None, embed_params: Any = None) -> Results:
-        """Train from step 0 (or the checkpoint, with ``resume``); see the module docstring."""
+    def run(
+        self, config: TrainConfig | None = None, embed_params: Any = None,
+        start: StartFrom | None = None,
+    ) -> Results:  # fmt: skip
+        """Train from step 0 (or the checkpoint, with ``resume``); see the module docstring.
+        ``start``: begin from trained agents instead of fresh ones (transfer)."""
         config = self._check(config or self.setup.config)
         start_compile = _compile_seconds[0]
         keys = pad_seeds(seed_keys(config), run_seeds(config.num_seeds))
         state = self.trainer.init(keys, embed_params)
+        if start is not None:
+            state = start.apply(state, self.trainer)
         best = jax.tree.map(jnp.copy, state.agent.params)
         run = _Run(state, best, EarlyStopping.start(len(keys)), [], [])
         folder = Path(config.checkpoint_dir) if config.checkpoint_dir else None
@@ -319,17 +326,18 @@ class _Loop:
 
 def run(
     setup: Setup, contexts: ContextArrays, eval_sets: dict[str, ContextArrays],
-    embed_params: Any = None,
+    embed_params: Any = None, start: StartFrom | None = None,
 ) -> Results:  # fmt: skip
     """Train ``setup`` on ``contexts``, evaluating on ``eval_sets`` (with ``"source"``)."""
-    return Runner(setup, contexts, eval_sets).run(embed_params=embed_params)
+    return Runner(setup, contexts, eval_sets).run(embed_params=embed_params, start=start)
 
 
 def train(
     config: TrainConfig, contexts: ContextSet, eval_sets: Sequence[str] = ("source", "target"),
-    embed_params: Any = None,
+    embed_params: Any = None, start: StartFrom | None = None,
 ) -> Results:  # fmt: skip
     """Train on ``contexts``'s source set, evaluating on the named sets (see :func:`run`);
-    ``embed_params`` seeds the GNN (e.g. pretrained ones, with ``geco_frozen``)."""
+    ``embed_params`` seeds the GNN (e.g. pretrained ones, with ``geco_frozen``); ``start``
+    begins from trained agents (transfer)."""
     setup, source, sets = make_setup(config, contexts, ("source", *eval_sets))
-    return run(setup, source, sets, embed_params)
+    return run(setup, source, sets, embed_params, start)

@@ -312,6 +312,8 @@ class Trainer:
         init = seed_parallel(self._init_batch, (None, 0, None), axes, self.num_run_seeds)
         chunk = seed_parallel(self._chunk_batch, (None, axes), (axes, 0), self.num_run_seeds)
         self._init = jax.jit(init)
+        refresh = seed_parallel(self._refresh_batch, (None, axes), axes, self.num_run_seeds)
+        self._refresh = jax.jit(refresh)
         self._chunk = jax.jit(chunk, donate_argnums=1)
 
     def init(self, keys: jax.Array, embed_params: Any = None) -> TrainState:
@@ -324,6 +326,18 @@ class Trainer:
         compilation apart); call it like :meth:`chunk`."""
         compiled = self._chunk.lower(self.contexts, state).compile()
         return lambda s: compiled(self.contexts, s)
+
+    def refresh_embeddings(self, state: TrainState) -> TrainState:
+        """The acting and target node embeddings recomputed from the state's GNN parameters
+        (after parameters were put into a state from outside, e.g. for transfer)."""
+        if self.setup.encoder is None:
+            return state
+        return self._refresh(self.contexts, state)
+
+    def _refresh_batch(self, contexts: ContextArrays, state: TrainState) -> TrainState:
+        encode = jax.vmap(lambda p: encode_bank(self.setup, contexts.graphs, p))
+        return state.replace(embeddings=encode(state.agent.params.embed),
+                             target_embeddings=encode(state.agent.target_params.embed))  # fmt: skip
 
     def chunk(self, state: TrainState) -> tuple[TrainState, ChunkStats]:
         """``eval_interval`` more steps of every seed; ``state`` is donated (consumed)."""

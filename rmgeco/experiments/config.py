@@ -1,0 +1,133 @@
+"""One transfer experiment's configuration: :class:`ExperimentConfig` (read by ``tyro``).
+
+An experiment is a grid: every sector size x every variant x every source-set size gets a
+source training run and a transfer run; every sector size x variant gets one from-scratch
+baseline on the target (shared by the source sizes, whose target contexts are the same:
+``ContextSpace.sample`` draws the targets first). Each run trains ``seeds`` seeds at once.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any, Literal
+
+from rmgeco.agents.config import preset
+from rmgeco.agents.mods import mod_fields, variant_name
+from rmgeco.agents.train_config import TrainConfig
+from rmgeco.commands.rm_show import parse_sector_size
+from rmgeco.tasks.contexts import CONTEXT_SPACES
+from rmgeco.tasks.settings import get_setting
+
+TransferFrom = Literal["best", "final"]
+
+
+def sector_label(size: str) -> str:
+    """``"1"`` -> ``"1x1"``, ``"whole"`` -> ``"whole"``: how results name a sector size."""
+    parsed = parse_sector_size(size)
+    return "whole" if parsed in (None, "whole") else f"{parsed}x{parsed}"
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    """A transfer study: what to train, on which contexts, how long, how many seeds."""
+
+    name: str = "custom"
+    """Experiment name (the preset's, or your own)."""
+    setting: str = "gn"
+    """Task setting: gn, ap, pd or pdfc."""
+    context_space: str = "obstacles"
+    """Context space: obstacles, fixed-entities or changing-entities."""
+    sector_sizes: tuple[str, ...] = ("whole", "2", "1")
+    """RM resolutions: sector sides in cells, or 'whole' (the paper's 3 / 6 / 18 states)."""
+    variants: tuple[str, ...] = ("AS+RS", "AS+RS+GECO")
+    """Modification sets, each 'plain' or names joined by '+' (AS, RS, GECO, GECOUPT); a GECO
+    variant may name its readout after '@' (fig8: 'AS+RS+GECO@mean')."""
+    source_sizes: tuple[int, ...] = (1, 5, 10)
+    """Source-set sizes (number of source contexts) to transfer from."""
+    num_target: int = 1
+    """Target contexts (the paper: one)."""
+    context_seed: int = 0
+    """Seed of the context draws."""
+    seeds: int = 15
+    """Seeds per run (the paper: 15; 5 for fig6)."""
+    seed: int = 0
+    """Root seed of the runs."""
+    source_steps: int = 100_000
+    """Environment steps per seed on the source set."""
+    target_steps: int = 50_000
+    """Environment steps per seed on the target (transfer and scratch)."""
+    eval_interval: int = 2_500
+    """Steps between greedy evaluations (and the jitted chunk length)."""
+    eval_episodes: int = 10
+    """Greedy episodes per context at each evaluation."""
+    preset: str = "default"
+    """DQN hyperparameters: 'default' (learns) or 'paper' (the original's exactly)."""
+    gnn_readout: Literal["current", "mean", "both"] = "current"
+    """GECO readout (fig8 compares 'current' and 'mean')."""
+    transfer_from: TransferFrom = "best"
+    """Source weights the transfer starts from: the best evaluation's or the final ones."""
+    restart_epsilon: bool = True
+    """Restart epsilon at its start value on the target (the original); else keep the end value."""
+    carry_buffer: bool = False
+    """Carry the source run's replay buffer into the transfer (the original: no)."""
+    threshold: float = 0.9
+    """Time-to-threshold: this fraction of the way from the worst to the optimal return."""
+    jumpstart_evals: int = 1
+    """Jumpstart averages the first this many evaluations after transfer."""
+
+    def __post_init__(self) -> None:
+        get_setting(self.setting)
+        if self.context_space not in CONTEXT_SPACES:
+            allowed = ", ".join(CONTEXT_SPACES)
+            raise ValueError(f"unknown context space {self.context_space!r}; allowed: {allowed}")
+        for size in self.sector_sizes:
+            parse_sector_size(size)
+        self.all_variants()
+        if not self.source_sizes or min(self.source_sizes) < 1:
+            raise ValueError(f"source_sizes {self.source_sizes}: need at least one size >= 1")
+        for name in ("seeds", "num_target", "source_steps", "target_steps", "eval_interval"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name}={getattr(self, name)}: must be at least 1")
+        for name in ("source_steps", "target_steps"):
+            if getattr(self, name) % self.eval_interval:
+                raise ValueError(
+                    f"{name}={getattr(self, name)} must be a multiple of "
+                    f"eval_interval={self.eval_interval}"
+                )
+        if not 0.0 < self.threshold <= 1.0:
+            raise ValueError(f"threshold={self.threshold}: a fraction in (0, 1]")
+        preset(self.preset)
+
+    def all_variants(self) -> tuple[str, ...]:
+        """The variants' canonical names (``"rs+as"`` -> ``"AS+RS"``), readout kept."""
+        names = []
+        for variant in self.variants:
+            mods, at, readout = variant.partition("@")
+            if at and readout not in ("current", "mean", "both"):
+                raise ValueError(f"variant {variant!r}: readout {readout!r}; allowed: "
+                                 "current, mean, both")  # fmt: skip
+            if at and "GECO" not in variant_name(mods):
+                raise ValueError(f"variant {variant!r}: a readout needs GECO or GECOUPT")
+            names.append(variant_name(mods) + (f"@{readout}" if at else ""))
+        if len(set(names)) < len(names):
+            raise ValueError(f"variants {self.variants} name one variant twice")
+        return tuple(names)
+
+    def train_config(self, variant: str, phase: str) -> TrainConfig:
+        """The TrainConfig of one run: ``phase`` 'source', 'transfer' or 'scratch'."""
+        mods, _, readout = variant.partition("@")
+        dqn = preset(self.preset)
+        if phase == "transfer" and not self.restart_epsilon:
+            dqn = dataclasses.replace(dqn, epsilon_start=dqn.epsilon_end)
+        steps = self.source_steps if phase == "source" else self.target_steps
+        base = TrainConfig(
+            dqn=dqn, num_seeds=self.seeds, seed=self.seed, total_steps=steps,
+            eval_interval=self.eval_interval, eval_episodes=self.eval_episodes,
+            gnn_readout=readout or self.gnn_readout,  # type: ignore[arg-type]
+        )  # fmt: skip
+        return dataclasses.replace(base, **mod_fields(mods))
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able (what the results store hashes)."""
+        return dataclasses.asdict(self)

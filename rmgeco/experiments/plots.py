@@ -1,0 +1,283 @@
+"""The paper's figures from a results store alone (``rmgeco plot runs/fig3``).
+
+:func:`plot_store` writes ``curves`` and ``metrics`` (PNG and PDF) to ``<folder>/plots/``.
+Curves: one row per value of the row axis, source training on the source contexts (left) and
+training on the target after transfer (right, with the from-scratch baseline as thin lines);
+the mean over seeds of the mean return over contexts, with a 95 % percentile-bootstrap band
+over seeds. Encoding: colour by sector size when there are several, else by source-set size
+(the row axis is the other one); solid lines with GECO (or GECOUPT), dotted without. Metrics:
+jumpstart, time to threshold and transfer ratio from ``metrics.csv``, mean with its CI.
+No pyplot: figures are drawn with the Agg canvas and written atomically.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import re
+from collections import defaultdict
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.colors import to_rgb
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+
+from rmgeco.atomic import write_bytes_atomic
+from rmgeco.experiments.store import EVALS, METRICS, read_table
+
+Row = Mapping[str, Any]
+SECTOR_COLOURS = {"whole": "tab:green", "2x2": "tab:blue", "1x1": "tab:red"}  # paper: 3/6/18
+PALETTE = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown",
+           "tab:pink", "tab:olive", "tab:cyan", "tab:gray")  # fmt: skip
+CHART = (("jumpstart", "jumpstart (return)"), ("time_to_threshold", "time to threshold (steps)"),
+         ("transfer_ratio", "transfer ratio"))  # fmt: skip
+_GRID = re.compile(r"([0-9]+)(?:x\1)?")
+
+
+def is_geco(variant: str) -> bool:
+    """Whether a variant uses GECO (or GECOUPT): drawn solid; the others dotted."""
+    return "GECO" in variant.upper()
+
+
+def _sector(value: Any) -> str:
+    """A sector size's one spelling: ``2``, ``"2"`` and ``"2x2"`` are ``"2x2"``."""
+    text = "" if value is None else str(value)
+    grid = _GRID.fullmatch(text)
+    return f"{grid[1]}x{grid[1]}" if grid else text
+
+
+def _sector_order(sector: str) -> tuple[int, float, str]:
+    """Coarse to fine: the whole map, then sectors by decreasing size, then anything else."""
+    if sector == "whole":
+        return (0, 0.0, sector)
+    grid = _GRID.fullmatch(sector)
+    return (1, -float(grid[1]), sector) if grid else (2, 0.0, sector)
+
+
+@dataclass(frozen=True)
+class Encoding:
+    """Which axis is coloured, which makes the rows, and each value's colour and label."""
+
+    colour_axis: str  # "sector_size" or "source_size"
+    row_axis: str
+    rows: list[Any]
+    colours: dict[Any, str]
+    labels: dict[Any, str]  # legend labels of the colours
+    styles: dict[str, Any]  # variant -> matplotlib line style
+    sectors: dict[str, str]  # sector size -> its name
+
+    def label(self, axis: str, value: Any) -> str:
+        """A row title: a sector size's name or ``5 source contexts``."""
+        if axis == "sector_size":
+            return self.sectors.get(value, str(value))
+        return f"{value} source context{'' if value == 1 else 's'}"
+
+    def keys(self, row: Any, colour: Any) -> tuple[int, str]:
+        """(source_size, sector_size) of one row's curve of one colour."""
+        both = {self.row_axis: row, self.colour_axis: colour}
+        return int(both["source_size"]), both["sector_size"]
+
+
+def _sector_label(sector: str, states: Mapping[str, int]) -> str:
+    """``sector 2x2``, or ``2x2 sectors (6 states)`` when the RM's state count is known."""
+    if sector in states:
+        grid = "whole map" if sector == "whole" else f"{sector} sectors"
+        return f"{grid} ({states[sector]} states)"
+    return f"sector {sector}"
+
+
+def encoding(rows: Sequence[Row], colour_by: str | None = None) -> Encoding:
+    """The encoding of evaluation rows (see the module docstring); ``colour_by``
+    (``"sector_size"`` or ``"source_size"``) overrides the automatic choice. An optional
+    ``rm_states`` column (the RM's state count) names sector sizes by their state counts."""
+    if colour_by not in (None, "sector_size", "source_size"):
+        raise ValueError(f"colour_by is 'sector_size' or 'source_size', not {colour_by!r}")
+    trained = [r for r in rows if r["phase"] != "scratch"] or list(rows)
+    sectors = sorted({_sector(r["sector_size"]) for r in trained}, key=_sector_order)
+    sizes = sorted({int(r["source_size"]) for r in trained if r["source_size"]})
+    states = {_sector(r["sector_size"]): int(r["rm_states"]) for r in rows
+              if r.get("rm_states") is not None}  # fmt: skip
+    variants = sorted({str(r["variant"]) for r in rows}, key=lambda v: (is_geco(v), v))
+    solid, dotted = iter(("-", "--") * 9), iter((":", (0, (1, 4)), "-.") * 9)
+    styles: dict[str, Any] = {v: next(solid if is_geco(v) else dotted) for v in variants}
+    names = {s: _sector_label(s, states) for s in sectors}
+    if (colour_by or ("sector_size" if len(sectors) > 1 else "source_size")) == "sector_size":
+        free = [c for c in PALETTE if c not in SECTOR_COLOURS.values()]
+        colours = {s: SECTOR_COLOURS.get(s) or free.pop(0) for s in sectors}
+        return Encoding("sector_size", "source_size", sizes, colours, names, styles, names)
+    by_size = {n: PALETTE[i % len(PALETTE)] for i, n in enumerate(sizes)}
+    labels = {n: f"n = {n}" for n in sizes}
+    return Encoding("source_size", "sector_size", sectors, by_size, labels, styles, names)
+
+
+def mean_band(
+    scores: np.ndarray, resamples: int = 2000, seed: int = 0
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean over seeds of ``scores`` ``[S, T]`` and its 95 % percentile-bootstrap band over
+    seeds (vectorised: multinomial resampling weights, a fixed ``seed``)."""
+    scores = np.asarray(scores, dtype=np.float64)
+    count = scores.shape[0]
+    weights = np.random.default_rng(seed).multinomial(count, np.full(count, 1 / count), resamples)
+    boot = (weights / count) @ scores  # [resamples, T]
+    low, high = np.percentile(boot, [2.5, 97.5], axis=0)
+    return scores.mean(axis=0), low, high
+
+
+Index = dict[tuple[str, str, str, int, str], dict[int, dict[int, list[float]]]]
+
+
+def _index(rows: Sequence[Row]) -> Index:
+    """(phase, context_set, variant, source_size, sector) -> seed -> step -> returns; scratch
+    rows are filed under source size 0, as they are shared by every source size."""
+    index: Index = defaultdict(lambda: defaultdict(lambda: defaultdict(list)))
+    for r in rows:
+        if r["return"] is None:
+            continue
+        size = 0 if r["phase"] == "scratch" else int(r["source_size"])
+        key = (r["phase"], r["context_set"], str(r["variant"]), size, _sector(r["sector_size"]))
+        index[key][int(r["seed"])][int(r["step"])].append(float(r["return"]))
+    return index
+
+
+def _draw(ax: Axes, runs: Any, colour: Any, style: Any, label: str, band: bool = True,
+          width: float = 1.8) -> None:  # fmt: skip
+    """One curve: mean over contexts per seed, on the steps every seed has."""
+    if not runs:
+        return
+    steps = sorted(set.intersection(*(set(per_step) for per_step in runs.values())))
+    if not steps:
+        return
+    scores = np.array([[sum(runs[s][t]) / len(runs[s][t]) for t in steps] for s in sorted(runs)])
+    middle, low, high = mean_band(scores)
+    ax.plot(steps, middle, color=colour, linestyle=style, linewidth=width, label=label)
+    if band:
+        ax.fill_between(steps, low, high, color=colour, alpha=0.15, linewidth=0)
+
+
+def curves_figure(rows: Sequence[Row], colour_by: str | None = None) -> Figure:
+    """The curves figure of evaluation rows: per row, source (left) and target (right)."""
+    enc, index = encoding(rows, colour_by), _index(rows)
+    variants = list(enc.styles)
+    fig = Figure(figsize=(11.0, 3.3 * len(enc.rows) + 0.8), layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(len(enc.rows), 2, squeeze=False)
+    for (left, right), row in zip(axes, enc.rows, strict=True):
+        title = enc.label(enc.row_axis, row)
+        left.set_title(f"{title}: source training, source contexts", fontsize=10)
+        right.set_title(f"{title}: after transfer, target context", fontsize=10)
+        for colour in enc.colours:
+            size, sector = enc.keys(row, colour)
+            for v in variants:
+                name = f"{v}, {enc.labels[colour]}"
+                c, ls = enc.colours[colour], enc.styles[v]
+                _draw(left, index.get(("source", "source", v, size, sector)), c, ls, name)
+                _draw(right, index.get(("transfer", "target", v, size, sector)), c, ls, name)
+        scratch = list(enc.colours) if enc.colour_axis == "sector_size" else [None]
+        for colour in scratch:
+            sector = row if colour is None else colour
+            grey = "grey" if colour is None else 0.5 * (np.array(to_rgb(enc.colours[colour])) + 0.5)
+            for v in variants:
+                _draw(right, index.get(("scratch", "target", v, 0, sector)), grey, enc.styles[v],
+                      f"scratch: {v}, {enc.sectors[sector]}", band=False, width=0.9)  # fmt: skip
+        for ax in (left, right):
+            ax.set_xlabel("environment steps")
+            ax.set_ylabel("average return")
+            ax.grid(alpha=0.3)
+    handles = [Line2D([], [], color=c, linewidth=2, label=enc.labels[k])
+               for k, c in enc.colours.items()]  # fmt: skip
+    handles += [Line2D([], [], color="black", linestyle=s, label=v) for v, s in enc.styles.items()]
+    handles.append(Line2D([], [], color="grey", linewidth=0.9, label="from scratch on target"))
+    fig.legend(handles=handles, loc="outside upper center", ncols=min(len(handles), 6))
+    return fig
+
+
+def metrics_figure(
+    rows: Sequence[Row], evals: Sequence[Row], colour_by: str | None = None
+) -> Figure:
+    """JS, TT and TR: per (row axis, colour, variant) the mean with its ``ci_low``/``ci_high``;
+    ``evals`` gives the encoding. Censored time-to-threshold counts are written at the point."""
+    enc = encoding(evals, colour_by)
+    stats: dict[tuple[str, str, str, int], dict[str, float]] = defaultdict(dict)
+    for r in rows:
+        size = int(r.get("source_size") or 0)
+        key = (r["metric"], str(r["variant"]), _sector(r.get("sector_size")), size)
+        stats[key][r["statistic"]] = float(r["value"]) if r["value"] is not None else np.nan
+    combos = [(c, v) for c in enc.colours for v in enc.styles]
+    width = 0.8 / max(len(combos), 1)
+    markers = {v: "os^Dv"[i % 5] for i, v in enumerate(enc.styles)}
+    fig = Figure(figsize=(5.0 * len(CHART), 4.2), layout="constrained")
+    FigureCanvasAgg(fig)
+    for ax, (metric, title) in zip(fig.subplots(1, len(CHART), squeeze=False)[0], CHART,
+                                   strict=True):  # fmt: skip
+        censored = skipped = 0
+        for g, row in enumerate(enc.rows):
+            for j, (colour, v) in enumerate(combos):
+                size, sector = enc.keys(row, colour)
+                s = stats.get((metric, v, sector, size), {})
+                x, m = g + (j - (len(combos) - 1) / 2) * width, s.get("mean", np.nan)
+                if not np.isfinite(m):
+                    skipped += bool(s)
+                    continue
+                lo, hi = s.get("ci_low", m), s.get("ci_high", m)
+                err = [[m - lo if np.isfinite(lo) else 0], [hi - m if np.isfinite(hi) else 0]]
+                c = enc.colours[colour]
+                ax.errorbar([x], [m], yerr=err, fmt=markers[v], color=c, capsize=2,
+                            markerfacecolor=c if is_geco(v) else "white")  # fmt: skip
+                cens = int(s.get("censored") or 0)
+                if cens:
+                    censored += cens
+                    n = f"/{int(s['n'])}" if s.get("n") else ""
+                    ax.annotate(f"{cens}{n} cens.", (x, m), fontsize=6, rotation=90,
+                                textcoords="offset points", xytext=(0, 6), ha="center")  # fmt: skip
+        notes = [f"{censored} censored runs"] if censored else []
+        notes += [f"{skipped} not finite, not drawn"] if skipped else []
+        ax.set_title(title + (f" ({'; '.join(notes)})" if notes else ""), fontsize=10)
+        ax.set_xticks(range(len(enc.rows)), [enc.label(enc.row_axis, r) for r in enc.rows])
+        if metric != "time_to_threshold":
+            ax.axhline(0.0, color="grey", linewidth=0.8)
+        ax.grid(alpha=0.3, axis="y")
+    handles = [Line2D([], [], color=c, marker="o", linestyle="", label=enc.labels[k])
+               for k, c in enc.colours.items()]  # fmt: skip
+    handles += [Line2D([], [], color="black", marker=markers[v], linestyle="", label=v,
+                       markerfacecolor="black" if is_geco(v) else "white") for v in enc.styles]  # fmt: skip
+    fig.legend(handles=handles, loc="outside upper center", ncols=min(len(handles), 6))
+    return fig
+
+
+def _save(fig: Figure, path: Path, fmt: str) -> Path:
+    buffer = io.BytesIO()
+    meta = {"CreationDate": None} if fmt == "pdf" else {}  # same data, same bytes
+    fig.savefig(buffer, format=fmt, dpi=150, metadata=meta)
+    write_bytes_atomic(path, buffer.getvalue())
+    return path
+
+
+def plot_store(
+    folder: str | os.PathLike[str],
+    out: str | os.PathLike[str] | None = None,
+    formats: Sequence[str] = ("png", "pdf"),
+    colour_by: str | None = None,
+) -> list[Path]:
+    """Draw ``curves`` (and ``metrics``, if ``metrics.csv`` exists) of the store in ``folder``
+    into ``out`` (default ``<folder>/plots``), once per format; returns the files written.
+    ``colour_by`` overrides the automatic colour axis (see :func:`encoding`)."""
+    folder = Path(folder)
+    if not (folder / EVALS).is_file():
+        raise ValueError(f"{folder} has no {EVALS}: run `rmgeco reproduce <preset> --out "
+                         f"{folder}` (or `rmgeco transfer ... --out {folder}`) first")  # fmt: skip
+    evals = read_table(folder / EVALS)
+    if not evals:
+        raise ValueError(f"{folder / EVALS} has no evaluation rows: nothing to plot")
+    target = folder / "plots" if out is None else Path(out)
+    target.mkdir(parents=True, exist_ok=True)
+    figures = {"curves": curves_figure(evals, colour_by)}
+    if (folder / METRICS).is_file():
+        figures["metrics"] = metrics_figure(read_table(folder / METRICS), evals, colour_by)
+    return [_save(fig, target / f"{name}.{fmt}", fmt)
+            for name, fig in figures.items() for fmt in formats]  # fmt: skip

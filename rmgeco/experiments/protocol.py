@@ -1,0 +1,160 @@
+"""The transfer protocol (the paper's Appendix B): source training, transfer, scratch baseline.
+
+For every sector size and variant of an :class:`ExperimentConfig`:
+
+- ``scratch``: a fresh agent trained on the target contexts (the baseline);
+- for every source-set size ``n``: ``source``, a fresh agent trained on ``n`` source
+  contexts (evaluated on the sources and the target throughout), then ``transfer``, a new
+  agent that starts from each source seed's best (or final) weights and trains on the target
+  (evaluated on the target and the sources). Seed ``i`` of a transfer starts from seed ``i``
+  of its source run. Epsilon restarts and the replay buffer starts empty unless configured.
+
+Each run is a work unit of the results store (``store.py``): its evaluation rows (phase-local
+steps; ``context_set`` says which contexts an evaluation ran on) and, for source runs, the
+weights the transfer loads, saved together and marked done last. :func:`run_experiment`
+skips done units, so an interrupted experiment resumes where it stopped and ends with the
+same results as an uninterrupted one (every run is a pure function of its seeds).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+
+from rmgeco.agents import checkpoint
+from rmgeco.agents.runner import Results, Runner
+from rmgeco.agents.start import StartFrom
+from rmgeco.agents.train import pad_seeds, run_seeds, seed_keys
+from rmgeco.agents.train_config import make_setup
+from rmgeco.commands.rm_show import parse_sector_size
+from rmgeco.experiments.config import ExperimentConfig, sector_label
+from rmgeco.experiments.store import ResultsStore
+from rmgeco.tasks.contexts import ContextSet, get_context_space
+
+PHASES = ("source", "transfer", "scratch")
+_SWAP = {"source": "target", "target": "source"}
+
+
+@dataclass(frozen=True)
+class Unit:
+    """One training run of the experiment."""
+
+    phase: str
+    variant: str
+    sector_size: str
+    source_size: int
+    """Source contexts the run (or its transfer's source) used; 0 for scratch."""
+
+    @property
+    def name(self) -> str:
+        """The store's unit name, e.g. ``source/AS+RS+GECO/1x1/n=5``."""
+        return f"{self.phase}/{self.variant}/{sector_label(self.sector_size)}/n={self.source_size}"
+
+    def source(self) -> Unit:
+        """The source run a transfer starts from."""
+        return dataclasses.replace(self, phase="source")
+
+
+def plan(config: ExperimentConfig) -> list[Unit]:
+    """Every unit in running order (a transfer right after its source)."""
+    units = []
+    for sector in config.sector_sizes:
+        for variant in config.all_variants():
+            units.append(Unit("scratch", variant, sector, 0))
+            for n in config.source_sizes:
+                units += [Unit("source", variant, sector, n), Unit("transfer", variant, sector, n)]
+    return units
+
+
+def context_set(config: ExperimentConfig, sector_size: str, num_source: int) -> ContextSet:
+    """The contexts of one source size; the targets are the same for every size and sector
+    size (drawn first from the same seed)."""
+    return get_context_space(config.context_space).sample(
+        config.setting, num_source, config.num_target, config.context_seed,
+        parse_sector_size(sector_size),
+    )  # fmt: skip
+
+
+def on_target(contexts: ContextSet) -> ContextSet:
+    """The same set with source and target swapped: training on it trains on the target."""
+    return dataclasses.replace(contexts, source=contexts.target, target=contexts.source)
+
+
+def store_rows(unit: Unit, results: Results, swapped: bool) -> list[dict[str, Any]]:
+    """A run's evaluation rows in the store's columns."""
+    rows = []
+    for row in results.eval_rows:
+        which = _SWAP[row["set"]] if swapped else row["set"]
+        rows.append({
+            "phase": unit.phase, "variant": unit.variant, "source_size": unit.source_size,
+            "sector_size": sector_label(unit.sector_size), "seed": row["seed"],
+            "step": row["step"], "context_set": which, "context": row["context"],
+            "return": row["return"], "success": row["success"], "length": row["length"],
+        })  # fmt: skip
+    return rows
+
+
+def _runner(config: ExperimentConfig, unit: Unit, contexts: ContextSet) -> tuple[Runner, Any]:
+    train_config = config.train_config(unit.variant, unit.phase)
+    sets = ("source", "target") if contexts.target else ("source",)
+    setup, arrays, eval_sets = make_setup(train_config, contexts, sets)
+    return Runner(setup, arrays, eval_sets), train_config
+
+
+def _like(runner: Runner, seeds: int, part: Callable[[Any], Any]) -> Any:
+    """Zeros shaped like ``part`` of ``seeds`` runs' state (the template to load into)."""
+    keys = pad_seeds(seed_keys(runner.setup.config), run_seeds(seeds))
+    shapes = part(jax.eval_shape(runner.trainer.init, keys))
+    return jax.tree.map(lambda s: jnp.zeros((seeds, *s.shape[1:]), s.dtype), shapes)
+
+
+def run_unit(config: ExperimentConfig, store: ResultsStore, unit: Unit) -> None:
+    """Train one unit and save its rows (and a source's weights) to the store."""
+    contexts = context_set(config, unit.sector_size, max(unit.source_size, 1))
+    if unit.phase == "source":
+        runner, train_config = _runner(config, unit, contexts)
+        results = runner.run(train_config)
+        weights = results.best_params if config.transfer_from == "best" else _final(results)
+        blobs = {"params": checkpoint.to_bytes(weights)}
+        if config.carry_buffer:
+            buffer = jax.tree.map(lambda leaf: leaf[: config.seeds], results.state.buffer)
+            blobs["buffer"] = checkpoint.to_bytes(buffer)
+        store.save_unit(unit.name, store_rows(unit, results, False), extra_files=blobs)
+        return
+    runner, train_config = _runner(config, unit, on_target(contexts))
+    start = None
+    if unit.phase == "transfer":
+        source = unit.source().name
+        like = _like(runner, config.seeds, lambda state: state.agent.params)
+        params = checkpoint.from_bytes(like, store.load_blob(source, "params"))
+        buffer = None
+        if config.carry_buffer:
+            like = _like(runner, config.seeds, lambda state: state.buffer)
+            buffer = checkpoint.from_bytes(like, store.load_blob(source, "buffer"))
+        start = StartFrom(params, buffer)
+    results = runner.run(train_config, start=start)
+    store.save_unit(unit.name, store_rows(unit, results, True))
+
+
+def _final(results: Results) -> Any:
+    n = results.config.num_seeds
+    return jax.tree.map(lambda leaf: leaf[:n], results.state.agent.params)
+
+
+def run_experiment(
+    config: ExperimentConfig, store: ResultsStore, report: Callable[[str], None] = print
+) -> None:
+    """Every unit not done yet, in order; then the combined evaluation table."""
+    units = plan(config)
+    todo = [unit for unit in units if not store.is_done(unit.name)]
+    if len(todo) < len(units):
+        report(f"resuming: {len(units) - len(todo)} of {len(units)} runs already done")
+    for i, unit in enumerate(todo, 1):
+        report(f"[{i}/{len(todo)}] {unit.name}")
+        run_unit(config, store, unit)
+    store.write_evals()
