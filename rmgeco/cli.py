@@ -1,17 +1,21 @@
-"""The ``rmgeco`` command: ``rmgeco play | train | bench env|train | demo | rm show |
-contexts sample``."""
+"""The ``rmgeco`` command: ``rmgeco play | train | reproduce | transfer | plot |
+bench env|train | demo | rm show | contexts sample``."""
 
 from __future__ import annotations
 
 import json
 import os
 import sys
+from collections.abc import Callable
 
 import tyro
 
 COMMANDS = {
     "play": "drive a taxi from the keyboard on any named map",
     "train": "train one configuration: `rmgeco train --mods AS RS GECO --seeds 4 --out runs/x`",
+    "reproduce": "a paper figure end to end: `rmgeco reproduce fig3 [--quick] [--resume]`",
+    "transfer": "a custom transfer study: `rmgeco transfer --setting gn --variants AS+RS ...`",
+    "plot": "draw a study's curves and metrics: `rmgeco plot runs/fig3`",
     "bench": "throughput benchmarks: `rmgeco bench env|train [--json]`",
     "demo": "a scripted episode on the paper's 4x4 map, printed with its return",
     "rm": "reward machines: `rmgeco rm show --setting gn --sector-size 2 [--out rm.png]`",
@@ -92,6 +96,19 @@ def _train(args: list[str]) -> int:
     return 0
 
 
+def _experiment(name: str) -> Callable[[list[str]], int]:
+    def handler(args: list[str]) -> int:
+        os.environ.setdefault(
+            "XLA_FLAGS", f"--xla_force_host_platform_device_count={os.cpu_count()}"
+        )
+        from rmgeco.commands import experiment_cmd
+
+        command: Callable[[list[str]], int] = getattr(experiment_cmd, name)
+        return command(args)
+
+    return handler
+
+
 def _rm(args: list[str]) -> int:
     if not args or args[0] != "show":
         print("usage: rmgeco rm show [options]; `rmgeco rm show --help`", file=sys.stderr)
@@ -144,6 +161,9 @@ def main(argv: list[str] | None = None) -> int:
     handlers = {
         "play": _play,
         "train": _train,
+        "reproduce": _experiment("reproduce"),
+        "transfer": _experiment("transfer"),
+        "plot": _experiment("plot"),
         "bench": _bench,
         "demo": _demo,
         "rm": _rm,

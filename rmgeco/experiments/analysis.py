@@ -1,0 +1,150 @@
+"""From an experiment's evaluation table to its transfer metrics (``docs/metrics.md``).
+
+Scores are normalised per target context: ``(return - worst) / (optimal - worst)`` clipped to
+[0, 1], with ``optimal`` the exact solver's optimum of the context (mean over start cells,
+``rmgeco.tasks.optimum``) and ``worst`` the return of an episode that earns nothing but the
+step cost until ``max_steps``. A seed's curve is the mean over the target contexts. Then, per
+sector size, variant and source size, against the variant's scratch baseline on the target:
+jumpstart (JS), time-to-threshold (TT, censored where never reached), transfer ratio (TR),
+AUC and final score of the transfer curves; each summarised over seeds (mean, IQM, bootstrap
+95 % CI) and, for every GECO variant, the probability that it improves on the same
+modifications without GECO.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+import jax
+import numpy as np
+
+from rmgeco.env.config import Event
+from rmgeco.experiments import metrics as m
+from rmgeco.experiments.config import ExperimentConfig
+from rmgeco.experiments.protocol import context_set
+from rmgeco.tasks.optimum import optimal_return
+
+METRICS = ("jumpstart", "time_to_threshold", "transfer_ratio", "auc", "final")
+Key = tuple[str, str, int]  # (sector label, variant, source size)
+
+
+def score_bounds(config: ExperimentConfig) -> tuple[np.ndarray, np.ndarray]:
+    """``(worst, optimal)`` returns of each target context, ``[num_target]`` each."""
+    contexts = context_set(config, config.sector_sizes[0], min(config.source_sizes))
+    params = jax.tree.map(np.asarray, contexts.params("target"))
+    worst, optimal = [], []
+    for i in range(len(contexts.target)):
+        one = jax.tree.map(lambda leaf, i=i: leaf[i], params)
+        optimal.append(optimal_return(contexts.env_options, one).mean)
+        step = float(one.reward_table[0][Event.STEP])
+        worst.append(int(one.max_steps[0]) * step + float(one.reward_table[0][Event.OUT_OF_TIME]))
+    return np.asarray(worst), np.asarray(optimal)
+
+
+def curves(rows: Iterable[dict[str, Any]], bounds: tuple[np.ndarray, np.ndarray]) -> dict:
+    """``{(phase, sector, variant, n): (steps [T], scores [S, T])}``: normalised target
+    curves, each seed's the mean over target contexts."""
+    table: dict[tuple, dict[tuple[int, int], list[float]]] = defaultdict(lambda: defaultdict(list))
+    worst, optimal = bounds
+    for row in rows:
+        if row["context_set"] != "target" or row["phase"] == "source":
+            continue
+        key = (row["phase"], str(row["sector_size"]), row["variant"], int(row["source_size"]))
+        c = int(row["context"])
+        score = m.normalise(row["return"], worst[c], optimal[c])
+        table[key][(int(row["seed"]), int(row["step"]))].append(float(score))
+    out = {}
+    for key, cells in table.items():
+        seeds = sorted({s for s, _ in cells})
+        steps = sorted({t for _, t in cells})
+        scores = np.array([[np.mean(cells[(s, t)]) for t in steps] for s in seeds])
+        out[key] = (np.asarray(steps, np.float64), scores)
+    return out
+
+
+def transfer_metrics(config: ExperimentConfig, by_curve: dict) -> dict[Key, dict[str, Any]]:
+    """Per-seed metric values ``{(sector, variant, n): {metric: values [S]}}`` (TT as a
+    :class:`metrics.TimeToThreshold`)."""
+    out: dict[Key, dict[str, Any]] = {}
+    for (phase, sector, variant, n), (steps, scores) in sorted(by_curve.items()):
+        if phase != "transfer":
+            continue
+        _, scratch = by_curve[("scratch", sector, variant, 0)]
+        auc, scratch_auc = m.area_under_curve(steps, scores), m.area_under_curve(steps, scratch)
+        out[(sector, variant, n)] = {
+            "jumpstart": m.jumpstart(scores, scratch, config.jumpstart_evals),
+            "time_to_threshold": m.time_to_threshold(steps, scores, config.threshold),
+            "transfer_ratio": m.transfer_ratio(auc, scratch_auc),
+            "auc": auc,
+            "final": m.final_performance(scores),
+        }
+    return out
+
+
+def _finite(values: Any) -> np.ndarray:
+    if isinstance(values, m.TimeToThreshold):
+        return values.filled()
+    return np.asarray(values, np.float64)
+
+
+def _baseline(variant: str) -> str:
+    mods = variant.partition("@")[0]
+    names = [x for x in mods.split("+") if x not in ("GECO", "GECOUPT")]
+    return "+".join(names) or "plain"
+
+
+def metric_rows(per_seed: dict[Key, dict[str, Any]]) -> list[dict[str, Any]]:
+    """``metrics.csv`` rows: variant, metric, statistic, value, sector_size, source_size."""
+    rows = []
+    for (sector, variant, n), values in per_seed.items():
+        where = {"sector_size": sector, "source_size": n}
+        for metric in METRICS:
+            data = _finite(values[metric])
+            if not np.isfinite(data).all():  # an infinite transfer ratio: report the mean only
+                stats = {"mean": float(np.mean(data)), "n": len(data)}
+            else:
+                stats = m.summarise(data)
+            if isinstance(values[metric], m.TimeToThreshold):
+                stats["censored"] = int(values[metric].censored.sum())
+            baseline = (sector, _baseline(variant), n)
+            if baseline != (sector, variant, n) and baseline in per_seed:
+                other = _finite(per_seed[baseline][metric])
+                x, y = (other, data) if metric == "time_to_threshold" else (data, other)
+                stats[f"p_improvement_vs_{baseline[1]}"] = m.probability_of_improvement(x, y)
+            rows += [{"variant": variant, "metric": metric, "statistic": k, "value": v, **where}
+                     for k, v in stats.items()]  # fmt: skip
+    return rows
+
+
+def _cell(stats: dict[str, float], form: str = "{:.2f}") -> str:
+    text = form.format(stats["mean"])
+    if "ci_low" in stats:
+        text += f" [{form.format(stats['ci_low'])}, {form.format(stats['ci_high'])}]"
+    return text
+
+
+def summary_markdown(
+    config: ExperimentConfig, rows: Sequence[dict[str, Any]], seconds: float | None = None
+) -> str:
+    """``summary.md``: one table row per (sector, variant, source size), metrics as
+    ``mean [CI]``."""
+    cells: dict[tuple, dict[str, dict[str, float]]] = defaultdict(lambda: defaultdict(dict))
+    for row in rows:
+        key = (str(row["sector_size"]), row["variant"], int(row["source_size"]))
+        cells[key][row["metric"]][row["statistic"]] = row["value"]
+    head = ["sector", "variant", "n", "JS", "TT (censored)", "TR", "AUC", "final"]
+    lines = [f"# {config.name}: transfer metrics", "",
+             f"{config.seeds} seeds; normalised target scores (0 = worst, 1 = optimal return); "
+             f"TT threshold {config.threshold}; mean [95 % bootstrap CI].", "",
+             "| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]  # fmt: skip
+    for (sector, variant, n), stats in sorted(cells.items()):
+        js, tr, auc, final = (_cell(stats[k]) for k in ("jumpstart", "transfer_ratio", "auc",
+                                                          "final"))  # fmt: skip
+        tt = stats["time_to_threshold"]
+        tt_text = _cell(tt, "{:,.0f}") + f" ({tt['censored']:.0f})"
+        lines.append(f"| {sector} | {variant} | {n} | {js} | {tt_text} | {tr} | {auc} | {final} |")
+    if seconds is not None:
+        lines += ["", f"Wall time: {seconds / 60:.1f} min."]
+    return "\n".join(lines) + "\n"

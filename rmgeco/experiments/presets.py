@@ -1,0 +1,86 @@
+"""The paper's figures as experiment presets, plus ``settings`` (beyond the paper) and ``smoke``.
+
+Each preset is an :class:`ExperimentConfig`; ``quick`` gives a version that runs in minutes
+on a 2-core CPU: fewer seeds and steps, and for the grids of fig3-like presets two of the
+three sector sizes and the smallest and largest source sets (every preset's distinct shapes
+compile once per run, about 5-15 s each, which dominates short runs). Any field can still be
+overridden from the command line (``rmgeco reproduce fig3 --quick --seeds 8``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from rmgeco.experiments.config import ExperimentConfig
+
+_FIG3 = ExperimentConfig(
+    name="fig3", setting="gn", context_space="obstacles", sector_sizes=("whole", "2", "1"),
+    variants=("AS+RS", "AS+RS+GECO"), source_sizes=(1, 5, 10), seeds=15,
+    source_steps=60_000, target_steps=30_000, eval_interval=2_500, eval_episodes=10,
+)  # fmt: skip
+
+PRESETS: dict[str, ExperimentConfig] = {
+    "fig3": _FIG3,
+    "fig5": dataclasses.replace(_FIG3, name="fig5", source_sizes=(2, 3, 20)),
+    "fig6": dataclasses.replace(
+        _FIG3,
+        name="fig6",
+        context_space="changing-entities",
+        sector_sizes=("1",),
+        variants=("plain", "GECO"),
+        source_sizes=(1, 2, 5, 10),
+        seeds=5,
+    ),
+    "fig7": dataclasses.replace(_FIG3, name="fig7", context_space="fixed-entities"),
+    "fig8": dataclasses.replace(_FIG3, name="fig8", variants=("AS+RS+GECO", "AS+RS+GECO@mean")),
+    "settings": dataclasses.replace(
+        _FIG3,
+        name="settings",
+        setting="pd",
+        context_space="changing-entities",
+        sector_sizes=("whole",),
+        source_sizes=(5,),
+        seeds=5,
+        source_steps=100_000,
+        target_steps=50_000,
+    ),
+    "smoke": ExperimentConfig(
+        name="smoke",
+        setting="gn",
+        context_space="obstacles",
+        sector_sizes=("whole",),
+        variants=("AS+RS", "AS+RS+GECO"),
+        source_sizes=(1, 2),
+        seeds=2,
+        source_steps=1_000,
+        target_steps=500,
+        eval_interval=500,
+        eval_episodes=2,
+    ),
+}
+"""The presets by name (see ``docs/experiments.md`` for what each reproduces)."""
+
+
+def quick(config: ExperimentConfig) -> ExperimentConfig:
+    """A minutes-long version of ``config`` (see the module docstring)."""
+    sizes = sorted(set(config.source_sizes))
+    sectors = config.sector_sizes
+    return dataclasses.replace(
+        config,
+        seeds=min(config.seeds, 4),
+        source_steps=min(config.source_steps, 20_000),
+        target_steps=min(config.target_steps, 10_000),
+        eval_interval=min(config.eval_interval, 2_500),
+        eval_episodes=min(config.eval_episodes, 5),
+        source_sizes=tuple(dict.fromkeys([sizes[0], sizes[-1]])),
+        sector_sizes=tuple(dict.fromkeys([sectors[0], sectors[-1]])),
+    )
+
+
+def get_preset(name: str, quick_run: bool = False) -> ExperimentConfig:
+    """The named preset (its quick version with ``quick_run``); ValueError naming the
+    presets otherwise."""
+    if name not in PRESETS:
+        raise ValueError(f"unknown preset {name!r}; allowed: {', '.join(PRESETS)}")
+    config = PRESETS[name]
+    return quick(config) if quick_run else config
