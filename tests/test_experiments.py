@@ -1,0 +1,124 @@
+"""The transfer protocol, presets and CLI: plans, validation, an end-to-end smoke study, and
+an experiment killed mid-run that resumes to the same results."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from rmgeco.cli import main
+from rmgeco.experiments.config import ExperimentConfig
+from rmgeco.experiments.presets import PRESETS, get_preset, quick
+from rmgeco.experiments.protocol import plan
+from rmgeco.experiments.store import ResultsStore, StoreError
+
+SMOKE = PRESETS["smoke"]
+# The cheapest study that still transfers: plain DQN (fast to compile), two source sizes.
+TINY = ["--variants", "plain", "--source-sizes", "1", "2"]
+
+
+def test_plan_runs_each_transfer_after_its_source() -> None:
+    units = plan(SMOKE)
+    names = [u.name for u in units]
+    assert len(units) == 2 * (1 + 2 * 2)  # variants x (scratch + sizes x (source, transfer))
+    assert names[:3] == ["scratch/AS+RS/whole/n=0", "source/AS+RS/whole/n=1",
+                         "transfer/AS+RS/whole/n=1"]  # fmt: skip
+    for i, unit in enumerate(units):
+        if unit.phase == "transfer":
+            assert units[i - 1] == unit.source()
+
+
+def test_config_errors_name_the_bad_value() -> None:
+    with pytest.raises(ValueError, match="unknown modifications \\['XYZ'\\]"):
+        ExperimentConfig(variants=("AS+XYZ",))
+    with pytest.raises(ValueError, match="a readout needs GECO"):
+        ExperimentConfig(variants=("AS+RS@mean",))
+    with pytest.raises(ValueError, match="target_steps=1000 must be a multiple"):
+        ExperimentConfig(target_steps=1000, eval_interval=300, source_steps=900)
+    with pytest.raises(ValueError, match="unknown context space 'walls'"):
+        ExperimentConfig(context_space="walls")
+    with pytest.raises(ValueError, match="unknown preset 'fig4'; allowed: fig3"):
+        get_preset("fig4")
+
+
+def test_presets_match_the_paper_figures() -> None:
+    fig3 = PRESETS["fig3"]
+    assert (fig3.sector_sizes, fig3.source_sizes, fig3.seeds) == (
+        ("whole", "2", "1"),
+        (1, 5, 10),
+        15,
+    )
+    assert fig3.all_variants() == ("AS+RS", "AS+RS+GECO")
+    assert PRESETS["fig6"].context_space == "changing-entities" and PRESETS["fig6"].seeds == 5
+    assert PRESETS["fig8"].all_variants() == ("AS+RS+GECO", "AS+RS+GECO@mean")
+    small = quick(fig3)
+    assert small.seeds == 4 and small.source_sizes == (1, 10)
+    assert small.sector_sizes == ("whole", "1") and small.source_steps <= 20_000
+    transfer = dataclasses.replace(fig3, restart_epsilon=False).train_config("AS+RS", "transfer")
+    assert transfer.dqn.epsilon_start == transfer.dqn.epsilon_end
+
+
+def test_a_folder_of_another_study_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    ResultsStore.open(tmp_path / "x", {"something": "else"})
+    assert main(["reproduce", "smoke", "--out", str(tmp_path / "x"), "--resume"]) == 2
+    assert "rmgeco reproduce: error:" in capsys.readouterr().err
+    with pytest.raises(StoreError):
+        ResultsStore.open(tmp_path / "x", SMOKE.to_dict(), resume=True)
+
+
+@pytest.mark.slow
+def test_smoke_study_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    out = tmp_path / "smoke"
+    args = ["reproduce", "smoke", "--out", str(out), "--source-sizes", "1"]
+    assert main(args) == 0
+    printed = capsys.readouterr().out
+    assert "| whole | AS+RS+GECO | 1 |" in printed and "rmgeco plot" in printed
+    store = ResultsStore.load(out)
+    rows = store.read_evals()
+    phases = {(r["phase"], r["context_set"]) for r in rows}
+    assert phases == {
+        (p, s) for p in ("source", "transfer", "scratch") for s in ("source", "target")
+    }
+    # 2 variants x (source + transfer + scratch), 2 seeds, steps 0..1000 / 0..500 every 500
+    assert (
+        len([r for r in rows if r["phase"] == "source" and r["context_set"] == "target"])
+        == 2 * 2 * 3
+    )
+    metrics = store.read_metrics()
+    geco = [r for r in metrics if r["variant"] == "AS+RS+GECO" and r["metric"] == "jumpstart"]
+    assert {r["statistic"] for r in geco} >= {"mean", "iqm", "ci_low", "ci_high", "n",
+                                              "p_improvement_vs_AS+RS"}  # fmt: skip
+    assert (out / "summary.md").read_text().startswith("# smoke: transfer metrics")
+    assert main(["plot", str(out)]) == 0
+    assert (out / "plots" / "curves.png").stat().st_size > 10_000
+
+
+@pytest.mark.slow
+def test_a_killed_study_resumes_to_the_same_results(tmp_path: Path) -> None:
+    env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2"}
+    killed, straight = tmp_path / "killed", tmp_path / "straight"
+    command = [sys.executable, "-m", "rmgeco.cli", "reproduce", "smoke", *TINY, "--out"]
+    process = subprocess.Popen([*command, str(killed)], env=env, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.DEVNULL)  # fmt: skip
+    deadline = time.monotonic() + 300
+    while len(list((killed / "units").glob("*.done"))) < 2 and time.monotonic() < deadline:
+        assert process.poll() is None, "the study ended before it could be killed"
+        time.sleep(0.2)
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    done = len(list((killed / "units").glob("*.done")))
+    assert 2 <= done < len(plan(dataclasses.replace(SMOKE, variants=("plain",))))
+    assert not (killed / "metrics.csv").exists()
+    subprocess.run([*command, str(killed), "--resume"], env=env, check=True, capture_output=True)
+    subprocess.run([*command, str(straight)], env=env, check=True, capture_output=True)
+    for name in ("evals.csv", "metrics.csv"):
+        assert (killed / name).read_bytes() == (straight / name).read_bytes()
