@@ -16,11 +16,15 @@ $(STAMP): pyproject.toml constraints.txt
 	$(BIN)/pip install --quiet -c constraints.txt -e ".[dev]"
 	touch $(STAMP)
 
+# The paper's Fig. 3 in its quick form (minutes), then its plots.
 demo: $(STAMP)
-	$(BIN)/rmgeco demo
+	$(BIN)/rmgeco reproduce fig3 --quick --out runs/fig3-quick --resume
+	$(BIN)/rmgeco plot runs/fig3-quick
+	@echo "pictures: runs/fig3-quick/plots/ (curves.png, metrics.png); table: runs/fig3-quick/summary.md"
 
+# Tests keep their XLA compilation cache apart from the user's.
 test: $(STAMP)
-	$(BIN)/pytest -q -n 2
+	RMGECO_XLA_CACHE=$(CURDIR)/.pytest_cache/xla $(BIN)/pytest -q -n 2
 
 lint: $(STAMP)
 	$(BIN)/ruff check rmgeco tests benchmarks
@@ -29,6 +33,7 @@ lint: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/rmgeco bench env
+	$(BIN)/rmgeco bench train
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache

@@ -86,6 +86,9 @@ def _bench(args: list[str]) -> int:
 def _train(args: list[str]) -> int:
     os.environ.setdefault("XLA_FLAGS", f"--xla_force_host_platform_device_count={os.cpu_count()}")
     from rmgeco.commands.train_cmd import TrainCommand, run_train
+    from rmgeco.compile_cache import enable_compile_cache
+
+    enable_compile_cache()
 
     command = tyro.cli(
         TrainCommand, args=args, prog="rmgeco train",
@@ -102,6 +105,10 @@ def _experiment(name: str) -> Callable[[list[str]], int]:
             "XLA_FLAGS", f"--xla_force_host_platform_device_count={os.cpu_count()}"
         )
         from rmgeco.commands import experiment_cmd
+        from rmgeco.compile_cache import enable_compile_cache
+
+        if name != "plot":
+            enable_compile_cache()
 
         command: Callable[[list[str]], int] = getattr(experiment_cmd, name)
         return command(args)
