@@ -122,3 +122,15 @@ def test_a_killed_study_resumes_to_the_same_results(tmp_path: Path) -> None:
     subprocess.run([*command, str(straight)], env=env, check=True, capture_output=True)
     for name in ("evals.csv", "metrics.csv"):
         assert (killed / name).read_bytes() == (straight / name).read_bytes()
+
+
+@pytest.mark.parametrize("name", ["settings-ap", "settings-pd", "settings-pdfc"])
+def test_the_other_settings_presets_set_up(name: str) -> None:
+    from rmgeco.agents.train_config import make_setup
+    from rmgeco.experiments.protocol import context_set
+
+    config = PRESETS[name]
+    contexts = context_set(config, config.sector_sizes[0], config.source_sizes[0])
+    assert contexts.setting == name.split("-")[1] and len(contexts.source) == 5
+    setup, source, sets = make_setup(config.train_config("AS+RS+GECO", "source"), contexts)
+    assert source.graphs is not None and set(sets) == {"source", "target"}

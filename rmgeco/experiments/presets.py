@@ -1,4 +1,5 @@
-"""The paper's figures as experiment presets, plus ``settings`` (beyond the paper) and ``smoke``.
+"""The paper's figures as experiment presets, plus ``settings-ap`` / ``-pd`` / ``-pdfc`` (beyond
+the paper: its next step, the other task settings) and ``smoke``.
 
 Each preset is an :class:`ExperimentConfig`; ``quick`` gives a version that runs in minutes
 on a 2-core CPU: fewer seeds and steps, and for the grids of fig3-like presets two of the
@@ -33,17 +34,20 @@ PRESETS: dict[str, ExperimentConfig] = {
     ),
     "fig7": dataclasses.replace(_FIG3, name="fig7", context_space="fixed-entities"),
     "fig8": dataclasses.replace(_FIG3, name="fig8", variants=("AS+RS+GECO", "AS+RS+GECO@mean")),
-    "settings": dataclasses.replace(
-        _FIG3,
-        name="settings",
-        setting="pd",
-        context_space="changing-entities",
-        sector_sizes=("whole",),
-        source_sizes=(5,),
-        seeds=5,
-        source_steps=100_000,
-        target_steps=50_000,
-    ),
+    **{
+        f"settings-{setting}": dataclasses.replace(
+            _FIG3,
+            name=f"settings-{setting}",
+            setting=setting,
+            context_space="changing-entities",
+            sector_sizes=("whole",),
+            source_sizes=(5,),
+            seeds=5,
+            source_steps=100_000,
+            target_steps=50_000,
+        )
+        for setting in ("ap", "pd", "pdfc")
+    },
     "smoke": ExperimentConfig(
         name="smoke",
         setting="gn",
