@@ -132,5 +132,5 @@ def test_the_other_settings_presets_set_up(name: str) -> None:
     config = PRESETS[name]
     contexts = context_set(config, config.sector_sizes[0], config.source_sizes[0])
     assert contexts.setting == name.split("-")[1] and len(contexts.source) == 5
-    setup, source, sets = make_setup(config.train_config("AS+RS+GECO", "source"), contexts)
+    _, source, sets = make_setup(config.train_config("AS+RS+GECO", "source"), contexts)
     assert source.graphs is not None and set(sets) == {"source", "target"}

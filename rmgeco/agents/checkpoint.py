@@ -11,10 +11,8 @@ temporary file beside the target, then ``os.replace``): a crash never leaves hal
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +20,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 from flax import serialization
+
+from rmgeco import atomic
 
 CHECKPOINT, HISTORY = "checkpoint.msgpack", "history.json"
 """File names of a run's checkpoint (the state) and its tables so far, in its folder."""
@@ -59,24 +59,9 @@ def from_bytes(like: Any, data: bytes) -> Any:
 
 
 def write_bytes_atomic(path: str | os.PathLike[str], data: bytes) -> None:
-    """Write ``data`` to ``path`` atomically: a temporary file in the same folder, fsync,
-    then ``os.replace``; the temporary file is removed on any error."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    descriptor, temporary = tempfile.mkstemp(
-        dir=path.parent, prefix=f".{path.name}.", suffix=".tmp"
-    )
-    try:
-        with os.fdopen(descriptor, "wb") as file:
-            file.write(data)
-            file.flush()
-            os.fsync(file.fileno())
-        os.chmod(temporary, 0o644)
-        os.replace(temporary, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(temporary)
-        raise
+    """:func:`rmgeco.atomic.write_bytes_atomic`, creating the folder first."""
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    atomic.write_bytes_atomic(path, data)
 
 
 def save(path: str | os.PathLike[str], tree: Any) -> None:

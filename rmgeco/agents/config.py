@@ -1,22 +1,24 @@
 """DQN hyperparameters and the two presets, ``paper`` and ``default``.
 
 ``PAPER`` holds the original experiment code's values exactly (Stable-Baselines3 1.6 DQN, as
-listed in ``reference/original-facts.md``). ``DEFAULT`` is the preset that learns. It differs
-from ``PAPER`` in four fields, each for a measured reason (issue 4, "Q-network and DQN"):
+listed in ``reference/original-facts.md``). ``DEFAULT`` is the preset meant to learn. It
+differs from ``PAPER`` in four fields, chosen from issue 4's search on another stack (16
+seeds, 300,000 steps, one change at a time), where the paper's values did not learn plain
+Grid Navigation on the 4x4 map and these did:
 
-- ``reward_scale`` 0.01 instead of 1.0. With the environment's raw rewards (-1 a step, +100
-  on success) under the Huber loss, the rare +99 TD error gets the gradient of an ordinary
-  step (Huber's gradient is capped at 1), so every action's Q-value sinks towards -100 and
-  neither SB3 (30,000 steps) nor a JAX port (300,000 steps) learned Grid Navigation on the
-  4x4 map. Rewards divided by 100 reached 0.97 greedy success.
-- ``bootstrap_on_truncation`` True instead of False. The original environment reported
-  running out of ``max_steps`` as termination, so timeouts were not bootstrapped; with
-  Gymnasium semantics (timeout = truncation, bootstrapped) and the reward scale, every seed
-  reached 1.00 greedy success.
-- ``learning_rate`` 5e-4 instead of 1e-4: with the two changes above it reached a mean greedy
-  success of 0.9 at about 35,000 steps and every seed by 60,000.
-- ``buffer_size`` 50,000 instead of 1,000,000: the buffer lives in device memory once per seed
-  (``vmap`` over seeds), and 50,000 transitions already exceed a 4x4 run's useful history.
+- ``reward_scale`` 0.01 instead of 1.0: under the Huber loss the rare +99 TD error of the
+  environment's -1 / +100 rewards gets the gradient of an ordinary step.
+- ``bootstrap_on_truncation`` True instead of False: timeouts bootstrapped (Gymnasium
+  semantics; the original reported them as termination).
+- ``learning_rate`` 5e-4 instead of 1e-4.
+- ``buffer_size`` 50,000 instead of 1,000,000: the buffer lives in device memory once per
+  seed, and 50,000 transitions exceed a 4x4 run's useful history.
+
+Measured in this code (``docs/agent.md``, "Learning curves"; 8 seeds, 100,000 steps), that
+search's finding does not hold: ``PAPER`` learns plain GN on one context too (1.00 greedy
+success at 100k), the reward scale and the bootstrapping alone made it slower, and
+``DEFAULT`` (1.00 at 90k) learns only thanks to the higher learning rate. Both presets learn
+as fast with AS+RS. ``DEFAULT`` is kept as it is until a wider search says otherwise.
 """
 
 from __future__ import annotations
