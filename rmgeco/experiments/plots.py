@@ -35,7 +35,7 @@ Row = Mapping[str, Any]
 SECTOR_COLOURS = {"whole": "tab:green", "2x2": "tab:blue", "1x1": "tab:red"}  # paper: 3/6/18
 PALETTE = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown",
            "tab:pink", "tab:olive", "tab:cyan", "tab:gray")  # fmt: skip
-CHART = (("jumpstart", "jumpstart (return)"), ("time_to_threshold", "time to threshold (steps)"),
+CHART = (("jumpstart", "jumpstart (normalised score)"), ("time_to_threshold", "time to threshold (steps)"),
          ("transfer_ratio", "transfer ratio"))  # fmt: skip
 _GRID = re.compile(r"([0-9]+)(?:x\1)?")
 
