@@ -26,14 +26,17 @@ from typing import Any
 import jax
 import jax.numpy as jnp
 from flax import struct
-from jax.sharding import PartitionSpec
 
 from rmgeco.agents import buffer, dqn
+from rmgeco.agents.seeds import pad_seeds, run_seeds, seed_keys, seed_parallel
 from rmgeco.agents.train_config import ContextArrays, Setup, TrainConfig, agent_inputs, encode_bank
 from rmgeco.env.config import Event
 from rmgeco.rm.compiled import RMBank, bank_start_state, bank_step
 
-__all__ = ["ChunkStats", "Setup", "TrainConfig", "TrainState", "Trainer", "run_seeds", "seed_keys"]
+__all__ = [
+    "ChunkStats", "Setup", "TrainConfig", "TrainState", "Trainer", "pad_seeds", "run_seeds",
+    "seed_keys", "seed_parallel",
+]  # fmt: skip
 
 
 class TrainState(struct.PyTreeNode):
@@ -81,25 +84,6 @@ class ChunkStats(struct.PyTreeNode):
             return_sum=self.return_sum + jnp.where(done, episode_return, 0.0),
             length_sum=self.length_sum + jnp.where(done, length, 0),
         )
-
-
-def seed_keys(config: TrainConfig) -> jax.Array:
-    """One key per seed: run i's key is ``fold_in(key(config.seed), i)``, whatever the count."""
-    root = jax.random.key(config.seed)
-    return jax.vmap(jax.random.fold_in, (None, 0))(root, jnp.arange(config.num_seeds))
-
-
-def run_seeds(num_seeds: int) -> int:
-    """Seeds a run actually trains: ``num_seeds`` rounded up to a multiple of the local
-    devices, so that every device gets the same number."""
-    devices = jax.local_device_count()
-    return -(-num_seeds // devices) * devices
-
-
-def pad_seeds(keys: jax.Array, count: int) -> jax.Array:
-    """``keys`` with copies of the last one appended up to ``count``."""
-    extra = count - keys.shape[0]
-    return keys if extra <= 0 else jnp.concatenate([keys, jnp.repeat(keys[-1:], extra)])
 
 
 def _take(tree: Any, index: jax.Array) -> Any:
@@ -264,31 +248,6 @@ def init_state(
     )  # fmt: skip
     example = example.replace(extras=_extras(setup, state, label, u))
     return state.replace(buffer=buffer.init(example, setup.config.agent.buffer_size))
-
-
-def seed_parallel(fn: Callable, in_axes: Any, out_axes: Any, num_seeds: int) -> Callable:
-    """``fn`` (already batched over seeds) split over the local devices with ``shard_map``
-    when there are several and they divide ``num_seeds`` (:func:`run_seeds` makes them);
-    ``fn`` itself otherwise.
-    ``in_axes`` / ``out_axes``: 0 for seed-batched parts, None for shared ones."""
-    devices = jax.local_device_count()
-    if devices == 1 or num_seeds % devices:
-        return fn
-    # Auto axes: jit moves inputs (made on one device, or read from a checkpoint) to the mesh.
-    mesh = jax.make_mesh((devices,), ("seed",), axis_types=(jax.sharding.AxisType.Auto,))
-
-    def specs(axes: Any) -> Any:
-        return jax.tree.map(
-            lambda axis: PartitionSpec() if axis is None else PartitionSpec("seed"),
-            axes,
-            is_leaf=lambda axis: axis is None,
-        )
-
-    # No collectives: each device runs its own seeds. Without the varying-axes check, values
-    # made inside (zeros, the shared step) need no casts to match seed-varying ones.
-    return jax.shard_map(
-        fn, mesh=mesh, in_specs=specs(in_axes), out_specs=specs(out_axes), check_vma=False
-    )
 
 
 @dataclass(eq=False)
