@@ -31,6 +31,7 @@ from rmgeco.agents.train import (
 )
 from rmgeco.agents.train_config import ContextArrays, Setup
 from rmgeco.env.config import UNLIMITED, Event
+from rmgeco.prng_cpu import unroll_threefry_on_cpu
 
 Policy = Callable[[dqn.Inputs, Any, jax.Array], jax.Array]
 """``policy(inputs, env_state, context) -> int32 action``: replaces the greedy Q-policy
@@ -158,6 +159,7 @@ class Evaluator:
     policy: Policy | None = None
 
     def __post_init__(self) -> None:
+        unroll_threefry_on_cpu()  # same bits, no rolled loop (rmgeco.prng_cpu)
         self.traces = 0
         self.max_steps = horizon(self.sets)
         self.contexts, self.slices = concatenate(self.sets)

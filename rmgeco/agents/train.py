@@ -31,6 +31,7 @@ from rmgeco.agents import buffer, dqn
 from rmgeco.agents.seeds import pad_seeds, run_seeds, seed_keys, seed_parallel
 from rmgeco.agents.train_config import ContextArrays, Setup, TrainConfig, agent_inputs, encode_bank
 from rmgeco.env.config import Event
+from rmgeco.prng_cpu import unroll_threefry_on_cpu
 from rmgeco.rm.compiled import RMBank, bank_start_state, bank_step
 
 __all__ = [
@@ -133,7 +134,9 @@ def _extras(setup: Setup, state: TrainState, label: jax.Array, u_next: jax.Array
 
 
 def _env_step(setup: Setup, contexts: ContextArrays, state: TrainState, stats: ChunkStats):
-    """One acting step of one seed: act, step, label, RM, store, auto-reset."""
+    """One acting step of one seed: act, step, label, RM, store. Returns ``(state, stats,
+    done, reset_key)``: where ``done``, :func:`_start_episodes` with ``reset_key`` starts the
+    next episode (the state keeps the finished one's last env state until then)."""
     config = setup.config
     key, act_key, env_key, reset_key = jax.random.split(state.key, 4)
     inputs = agent_inputs(setup, contexts, state.obs, state.context, state.rm_state,
@@ -159,18 +162,27 @@ def _env_step(setup: Setup, contexts: ContextArrays, state: TrainState, stats: C
     done = terminated | truncated
     success = info["events"][0, Event.OBJECTIVE]
     stats = stats.count_episode(done, success, episode_return, state.episode_length + 1)
-    fresh = new_episode(setup, contexts, reset_key)
-    going = (_taxi0(obs), env_state, state.context, u_next, label)
-    obs, env_state, context, u, label = jax.tree.map(
-        lambda new, old: jnp.where(done, new, old), fresh, going
-    )
     state = state.replace(
-        buffer=buffer.add(state.buffer, transition), env_state=env_state, obs=obs,
-        context=context, rm_state=u, label=label, key=key,
+        buffer=buffer.add(state.buffer, transition), env_state=env_state, obs=_taxi0(obs),
+        rm_state=u_next, label=label, key=key,
         episode_return=jnp.where(done, 0.0, episode_return),
         episode_length=jnp.where(done, 0, state.episode_length + 1),
     )  # fmt: skip
-    return state, stats
+    return state, stats, done, reset_key
+
+
+def _episode(state: TrainState) -> tuple[Any, ...]:
+    return state.obs, state.env_state, state.context, state.rm_state, state.label
+
+
+def _start_episodes(
+    setup: Setup, contexts: ContextArrays, going: tuple[Any, ...], done: jax.Array,
+    key: jax.Array,
+) -> tuple[Any, ...]:  # fmt: skip
+    """Where ``done``, a new episode (:func:`new_episode` with ``key``) replaces ``going``
+    (:func:`_episode` of a state)."""
+    fresh = new_episode(setup, contexts, key)
+    return jax.tree.map(lambda new, old: jnp.where(done, new, old), fresh, going)
 
 
 def make_inputs_fn(
@@ -261,6 +273,7 @@ class Trainer:
 
     def __post_init__(self) -> None:
         self.traces: collections.Counter[str] = collections.Counter()
+        unroll_threefry_on_cpu()  # same bits, no rolled loop (rmgeco.prng_cpu)
         config = self.setup.config
         shape = jax.eval_shape(lambda k: init_state(self.setup, self.contexts, k),
                                jax.random.key(0))  # fmt: skip
@@ -310,7 +323,9 @@ class Trainer:
     def _chunk_batch(self, contexts: ContextArrays, state: TrainState):
         self.traces["chunk"] += 1
         setup, axes = self.setup, state_axes(state)
-        acting = jax.vmap(lambda s, st: _env_step(setup, contexts, s, st), (axes, 0), (axes, 0))
+        acting = jax.vmap(lambda s, st: _env_step(setup, contexts, s, st), (axes, 0),
+                          (axes, 0, 0, 0))  # fmt: skip
+        starting = jax.vmap(lambda e, d, k: _start_episodes(setup, contexts, e, d, k))
         updating = jax.vmap(lambda s, st: _learn(setup, contexts, s, st), (axes, 0), (axes, 0))
 
         def refresh(state: TrainState) -> TrainState:
@@ -327,8 +342,16 @@ class Trainer:
             return jax.lax.cond(copied, refresh, lambda s: s, state), stats
 
         def body(carry: tuple[TrainState, ChunkStats], _: Any):
-            state, stats = acting(*carry)
-            state = state.replace(step=state.step + 1)
+            state, stats, done, reset_keys = acting(*carry)
+            # A reset is as dear as a step: run it only when some seed of this device has
+            # finished an episode (a real branch; the keys are drawn either way, so the
+            # run is the same as resetting every step and selecting).
+            episode = jax.lax.cond(
+                done.any(), starting, lambda e, *_: e, _episode(state), done, reset_keys
+            )
+            obs, env_state, context, u, label = episode
+            state = state.replace(obs=obs, env_state=env_state, context=context, rm_state=u,
+                                  label=label, step=state.step + 1)  # fmt: skip
             # `step` is shared by the seeds, so this is a real branch, not a select.
             update = dqn.is_update_step(setup.config.agent, state.step)
             return jax.lax.cond(update, learning, lambda *c: c, state, stats), None
