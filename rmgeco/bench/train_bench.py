@@ -9,6 +9,11 @@ evaluation): compile seconds are the first chunk's lowering and compilation, ste
 steady chunks after it. ``benchmarks/sb3_baseline.py`` (the ``sb3`` extra) runs the same task
 with Stable-Baselines3's DQN and a PyG GAT feature extractor in a subprocess, and the ratio is
 taken in the same run.
+
+Each variant also gets its arithmetic roof (:mod:`rmgeco.bench.roofline`): XLA's count of
+its floating-point operations per env step, the GFLOP/s that its speed means, and the steps/s
+it would reach if every operation ran at this machine's dense-matmul peak (measured in the same
+run) with nothing else costing anything.
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ import jax
 from rmgeco.agents.config import PAPER
 from rmgeco.agents.train import Trainer, seed_keys
 from rmgeco.agents.train_config import TrainConfig, make_setup
+from rmgeco.bench.roofline import matmul_peak_gflops, step_flops
 from rmgeco.tasks.contexts import get_context_space
 
 VARIANTS: dict[str, dict[str, Any]] = {
@@ -57,6 +63,8 @@ class TrainBenchConfig:
     """torch threads of the SB3 baseline (1 was its fastest on this 2-core machine)."""
     seed: int = 0
     """Root seed of the contexts and the runs."""
+    roofline: bool = True
+    """Count each variant's FLOPs per env step and measure the matmul peak (the roof)."""
 
     def __post_init__(self) -> None:
         for name in ("steps", "chunk", "seeds", "num_source"):
@@ -92,11 +100,15 @@ def time_variant(config: TrainBenchConfig, name: str) -> dict[str, float]:
         state, stats = compiled(state)
     jax.block_until_ready(stats)
     seconds = time.perf_counter() - began
-    return {
+    result = {
         "steps_per_s": config.steps * config.seeds / seconds,
         "compile_seconds": compile_seconds,
         "run_seeds": trainer.num_run_seeds,
     }
+    if config.roofline:
+        result |= step_flops(setup, source)
+        result["gflops_per_s"] = result["flops_per_step"] * result["steps_per_s"] / 1e9
+    return result
 
 
 def sb3_baseline(config: TrainBenchConfig) -> dict[str, Any]:
@@ -118,6 +130,10 @@ def sb3_baseline(config: TrainBenchConfig) -> dict[str, Any]:
 def run_train_bench(config: TrainBenchConfig) -> dict[str, Any]:
     """Every variant, then the SB3 baseline and the ratios, as one JSON-ready dict."""
     variants = {name: time_variant(config, name) for name in config.variants}
+    peak = matmul_peak_gflops() if config.roofline else None
+    if peak is not None:
+        for result in variants.values():
+            result["roof_steps_per_s"] = peak * 1e9 / result["flops_per_step"]
     sb3 = sb3_baseline(config)
     if "steps_per_s" in sb3:
         for result in variants.values():
@@ -125,6 +141,7 @@ def run_train_bench(config: TrainBenchConfig) -> dict[str, Any]:
     return {
         "variants": variants,
         "sb3": sb3,
+        "matmul_peak_gflops": peak,
         "devices": jax.local_device_count(),
         "backend": jax.default_backend(),
         "jax_version": jax.__version__,
@@ -135,12 +152,21 @@ def run_train_bench(config: TrainBenchConfig) -> dict[str, Any]:
 
 def format_table(result: dict[str, Any]) -> str:
     """The result as a short text table."""
-    lines = [f"{'variant':<12} {'steps/s':>12} {'compile s':>10} {'x SB3':>8}"]
+    lines = [f"{'variant':<12} {'steps/s':>12} {'compile s':>10} {'x SB3':>8}"
+             f" {'MFLOP/step':>11} {'GFLOP/s':>8} {'roof steps/s':>13}"]  # fmt: skip
     for name, row in result["variants"].items():
         ratio = f"{row['ratio_to_sb3']:.0f}" if "ratio_to_sb3" in row else "-"
+        roof = ["-", "-", "-"]
+        if "roof_steps_per_s" in row:
+            roof = [f"{row['flops_per_step'] / 1e6:.2f}", f"{row['gflops_per_s']:.0f}",
+                    f"{row['roof_steps_per_s']:,.0f}"]  # fmt: skip
         lines.append(
             f"{name:<12} {row['steps_per_s']:>12,.0f} {row['compile_seconds']:>10.1f} {ratio:>8}"
+            f" {roof[0]:>11} {roof[1]:>8} {roof[2]:>13}"
         )
+    if result.get("matmul_peak_gflops"):
+        lines.append(f"dense-matmul peak (1024^2, every device): "
+                     f"{result['matmul_peak_gflops']:,.0f} GFLOP/s")  # fmt: skip
     sb3 = result["sb3"]
     if "steps_per_s" in sb3:
         lines.append(f"SB3 + PyG GAT (AS+RS+GECO): {sb3['steps_per_s']:,.0f} steps/s")
