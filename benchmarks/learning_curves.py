@@ -37,9 +37,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from rmgeco.agents.config import DEFAULT, PAPER, DQNConfig
+from rmgeco.agents.episodes import new_episode, rm_transition
 from rmgeco.agents.evaluate import horizon
 from rmgeco.agents.runner import train
-from rmgeco.agents.train import new_episode, rm_transition
 from rmgeco.agents.train_config import TrainConfig, make_setup
 from rmgeco.env.config import Event
 from rmgeco.tasks.contexts import ContextSet, get_context_space

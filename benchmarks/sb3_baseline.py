@@ -43,7 +43,7 @@ import numpy as np
 from gymnasium import spaces
 
 from rmgeco.agents.config import PAPER
-from rmgeco.agents.train import new_episode, rm_transition
+from rmgeco.agents.episodes import new_episode, rm_transition
 from rmgeco.agents.train_config import TrainConfig, make_setup
 from rmgeco.env.bridge import observation_space
 from rmgeco.env.config import Event

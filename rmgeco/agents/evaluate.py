@@ -21,15 +21,9 @@ import numpy as np
 from flax import struct
 
 from rmgeco.agents import dqn
-from rmgeco.agents.train import (
-    agent_inputs,
-    encode_bank,
-    new_episode,
-    rm_transition,
-    run_seeds,
-    seed_parallel,
-)
-from rmgeco.agents.train_config import ContextArrays, Setup
+from rmgeco.agents.episodes import new_episode, rm_transition
+from rmgeco.agents.seeds import run_seeds, seed_parallel
+from rmgeco.agents.train_config import ContextArrays, Setup, agent_inputs, encode_bank
 from rmgeco.env.config import UNLIMITED, Event
 from rmgeco.prng_cpu import unroll_threefry_on_cpu
 

@@ -13,7 +13,10 @@ Each step of each seed: epsilon-greedy action on ``Inputs(obs, [AS], [GECO embed
 ``env.step`` -> labels of the next state -> RM step -> learning reward (the env's, or with RS
 the shaped RM reward) -> replay buffer; every ``train_interval`` steps a DQN update whose
 ``inputs_fn`` runs the GNN once over the context set's RM bank; on episode end a new context
-is drawn uniformly, the env reset and the RM started from the first label.
+is drawn uniformly, the env reset and the RM started from the first label
+(:mod:`rmgeco.agents.episodes`). :func:`env_step` and :func:`learn` are one seed's acting
+step and update, the two pieces a chunk repeats (``rmgeco.bench.roofline`` counts their
+FLOPs).
 """
 
 from __future__ import annotations
@@ -28,15 +31,15 @@ import jax.numpy as jnp
 from flax import struct
 
 from rmgeco.agents import buffer, dqn
+from rmgeco.agents.episodes import new_episode, rm_transition, start_episodes, take, taxi0
 from rmgeco.agents.seeds import pad_seeds, run_seeds, seed_keys, seed_parallel
 from rmgeco.agents.train_config import ContextArrays, Setup, TrainConfig, agent_inputs, encode_bank
 from rmgeco.env.config import Event
 from rmgeco.prng_cpu import unroll_threefry_on_cpu
-from rmgeco.rm.compiled import RMBank, bank_start_state, bank_step
 
 __all__ = [
-    "ChunkStats", "Setup", "TrainConfig", "TrainState", "Trainer", "pad_seeds", "run_seeds",
-    "seed_keys", "seed_parallel",
+    "ChunkStats", "Setup", "TrainConfig", "TrainState", "Trainer", "env_step", "init_state",
+    "learn", "pad_seeds", "run_seeds", "seed_keys", "seed_parallel",
 ]  # fmt: skip
 
 
@@ -87,45 +90,6 @@ class ChunkStats(struct.PyTreeNode):
         )
 
 
-def _take(tree: Any, index: jax.Array) -> Any:
-    return jax.tree.map(lambda leaf: leaf[index], tree)
-
-
-def _taxi0(obs: Any) -> Any:
-    # The settings are single-taxi: the agent sees taxi 0's observation.
-    return jax.tree.map(lambda leaf: leaf[0], obs)
-
-
-def _bank(contexts: ContextArrays) -> RMBank:
-    return RMBank(compiled=contexts.rm, machines=())
-
-
-def new_episode(setup: Setup, contexts: ContextArrays, key: jax.Array) -> tuple[Any, ...]:
-    """A uniformly drawn context, a reset env in it and its RM's start state (Algorithm 1).
-
-    Returns ``(obs, env_state, context, rm_state, label)``."""
-    context_key, reset_key = jax.random.split(key)
-    context = jax.random.randint(context_key, (), 0, contexts.num_contexts)
-    params = _take(contexts.params, context)
-    obs, env_state = setup.env.reset(reset_key, params)
-    label = setup.labels(env_state, params)
-    rm_state = bank_start_state(_bank(contexts), context, label)
-    return _taxi0(obs), env_state, context, rm_state, label
-
-
-def rm_transition(
-    setup: Setup, contexts: ContextArrays, env_state: Any, context: jax.Array, u: jax.Array
-) -> tuple[jax.Array, ...]:
-    """``(label, u', RM reward, shaped RM reward, RM done)`` after an env step."""
-    label = setup.labels(env_state, _take(contexts.params, context))
-    u_next, reward, done = bank_step(_bank(contexts), context, u, label)
-    # Shaping from potentials: r + gamma phi(u') - phi(u) is what `shaped_machine` pays on
-    # each edge, without stepping a second (shaped) bank.
-    phi = contexts.potentials[context]
-    shaped = reward + setup.config.shaping_gamma * phi[u_next] - phi[u]
-    return label, u_next, reward, shaped, done
-
-
 def _extras(setup: Setup, state: TrainState, label: jax.Array, u_next: jax.Array) -> dict:
     extras = {"rm": state.context, "u": state.rm_state, "next_u": u_next}
     if setup.config.abstract_state and setup.config.abstract_state_kind == "labels":
@@ -133,16 +97,16 @@ def _extras(setup: Setup, state: TrainState, label: jax.Array, u_next: jax.Array
     return extras
 
 
-def _env_step(setup: Setup, contexts: ContextArrays, state: TrainState, stats: ChunkStats):
+def env_step(setup: Setup, contexts: ContextArrays, state: TrainState, stats: ChunkStats):
     """One acting step of one seed: act, step, label, RM, store. Returns ``(state, stats,
-    done, reset_key)``: where ``done``, :func:`_start_episodes` with ``reset_key`` starts the
-    next episode (the state keeps the finished one's last env state until then)."""
+    done, reset_key)``: where ``done``, ``episodes.start_episodes`` with ``reset_key`` starts
+    the next episode (the state keeps the finished one's last env state until then)."""
     config = setup.config
     key, act_key, env_key, reset_key = jax.random.split(state.key, 4)
     inputs = agent_inputs(setup, contexts, state.obs, state.context, state.rm_state,
                           state.label, state.embeddings)  # fmt: skip
     action = dqn.act(act_key, state.agent.params, setup.network, inputs, state.step, config.agent)
-    params = _take(contexts.params, state.context)
+    params = take(contexts.params, state.context)
     obs, env_state, reward, terminated, truncated, info = setup.env.step(
         env_key, state.env_state, action, params
     )
@@ -154,7 +118,7 @@ def _env_step(setup: Setup, contexts: ContextArrays, state: TrainState, stats: C
     terminated = terminated | rm_done
     env_reward = reward[0]
     transition = buffer.Transition(
-        obs=state.obs, action=action, next_obs=_taxi0(obs), terminated=terminated,
+        obs=state.obs, action=action, next_obs=taxi0(obs), terminated=terminated,
         reward=shaped if config.reward_shaping else env_reward,  # the original used 0 here
         truncated=truncated, extras=_extras(setup, state, label, u_next),
     )  # fmt: skip
@@ -163,7 +127,7 @@ def _env_step(setup: Setup, contexts: ContextArrays, state: TrainState, stats: C
     success = info["events"][0, Event.OBJECTIVE]
     stats = stats.count_episode(done, success, episode_return, state.episode_length + 1)
     state = state.replace(
-        buffer=buffer.add(state.buffer, transition), env_state=env_state, obs=_taxi0(obs),
+        buffer=buffer.add(state.buffer, transition), env_state=env_state, obs=taxi0(obs),
         rm_state=u_next, label=label, key=key,
         episode_return=jnp.where(done, 0.0, episode_return),
         episode_length=jnp.where(done, 0, state.episode_length + 1),
@@ -173,16 +137,6 @@ def _env_step(setup: Setup, contexts: ContextArrays, state: TrainState, stats: C
 
 def _episode(state: TrainState) -> tuple[Any, ...]:
     return state.obs, state.env_state, state.context, state.rm_state, state.label
-
-
-def _start_episodes(
-    setup: Setup, contexts: ContextArrays, going: tuple[Any, ...], done: jax.Array,
-    key: jax.Array,
-) -> tuple[Any, ...]:  # fmt: skip
-    """Where ``done``, a new episode (:func:`new_episode` with ``key``) replaces ``going``
-    (:func:`_episode` of a state)."""
-    fresh = new_episode(setup, contexts, key)
-    return jax.tree.map(lambda new, old: jnp.where(done, new, old), fresh, going)
 
 
 def make_inputs_fn(
@@ -211,7 +165,7 @@ def make_inputs_fn(
     return inputs_fn
 
 
-def _learn(setup: Setup, contexts: ContextArrays, state: TrainState, stats: ChunkStats):
+def learn(setup: Setup, contexts: ContextArrays, state: TrainState, stats: ChunkStats):
     """One DQN update of one seed, then the acting embeddings recomputed once."""
     config = setup.config.agent
     key, sample_key, dropout_key = jax.random.split(state.key, 3)
@@ -323,10 +277,10 @@ class Trainer:
     def _chunk_batch(self, contexts: ContextArrays, state: TrainState):
         self.traces["chunk"] += 1
         setup, axes = self.setup, state_axes(state)
-        acting = jax.vmap(lambda s, st: _env_step(setup, contexts, s, st), (axes, 0),
+        acting = jax.vmap(lambda s, st: env_step(setup, contexts, s, st), (axes, 0),
                           (axes, 0, 0, 0))  # fmt: skip
-        starting = jax.vmap(lambda e, d, k: _start_episodes(setup, contexts, e, d, k))
-        updating = jax.vmap(lambda s, st: _learn(setup, contexts, s, st), (axes, 0), (axes, 0))
+        starting = jax.vmap(lambda e, d, k: start_episodes(setup, contexts, e, d, k))
+        updating = jax.vmap(lambda s, st: learn(setup, contexts, s, st), (axes, 0), (axes, 0))
 
         def refresh(state: TrainState) -> TrainState:
             target = jax.vmap(lambda p: encode_bank(setup, contexts.graphs, p))

@@ -19,7 +19,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
-from rmgeco.agents.train import ChunkStats, _env_step, _learn, init_state
+from rmgeco.agents.train import ChunkStats, env_step, init_state, learn
 from rmgeco.agents.train_config import ContextArrays, Setup
 
 
@@ -37,8 +37,8 @@ def step_flops(setup: Setup, contexts: ContextArrays) -> dict[str, float]:
     ``train_interval`` steps; episode starts are left out, they cost a few per cent)."""
     state = jax.eval_shape(lambda key: init_state(setup, contexts, key), jax.random.key(0))
     stats = jax.eval_shape(ChunkStats.zeros)
-    acting = compiled_flops(lambda s, st: _env_step(setup, contexts, s, st), state, stats)
-    update = compiled_flops(lambda s, st: _learn(setup, contexts, s, st), state, stats)
+    acting = compiled_flops(lambda s, st: env_step(setup, contexts, s, st), state, stats)
+    update = compiled_flops(lambda s, st: learn(setup, contexts, s, st), state, stats)
     per_step = acting + update / setup.config.agent.train_interval
     return {"acting_flops": acting, "update_flops": update, "flops_per_step": per_step}
 

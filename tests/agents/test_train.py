@@ -18,7 +18,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from rmgeco.agents import train
+from rmgeco.agents import episodes, train
 from rmgeco.agents.config import DEFAULT
 from rmgeco.agents.runner import EarlyStopping, Runner
 from rmgeco.agents.train import ChunkStats, Trainer, seed_keys
@@ -163,7 +163,7 @@ def test_target_gnn_runs_without_dropout_and_online_gnn_with_it():
 
 def test_every_episode_draws_its_context_uniformly():
     trained = trainer()
-    draw = jax.jit(jax.vmap(lambda k: train.new_episode(trained.setup, trained.contexts, k)[2]))
+    draw = jax.jit(jax.vmap(lambda k: episodes.new_episode(trained.setup, trained.contexts, k)[2]))
     counts = np.bincount(np.asarray(draw(jax.random.split(jax.random.key(0), 6000))))
     np.testing.assert_allclose(counts / 6000, [1 / 3] * 3, atol=0.03)
 

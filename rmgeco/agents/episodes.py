@@ -1,0 +1,70 @@
+"""Episodes of the training loop: a context drawn, the env reset, the RM started and stepped.
+
+Pure functions of one seed (``vmap`` them over seeds) on a :class:`Setup` and a context set's
+:class:`ContextArrays`: :func:`new_episode` starts one (Algorithm 1: the context is drawn
+uniformly from the set), :func:`rm_transition` moves the RM after an env step and pays the
+shaped reward, :func:`start_episodes` swaps finished episodes for fresh ones. The training
+loop (``train.py``), evaluation and the benchmarks share them.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+
+from rmgeco.agents.train_config import ContextArrays, Setup
+from rmgeco.rm.compiled import RMBank, bank_start_state, bank_step
+
+__all__ = ["new_episode", "rm_transition", "start_episodes", "take", "taxi0"]
+
+
+def take(tree: Any, index: jax.Array) -> Any:
+    """Row ``index`` of every leaf (one context's params out of a batch)."""
+    return jax.tree.map(lambda leaf: leaf[index], tree)
+
+
+def taxi0(obs: Any) -> Any:
+    """Taxi 0's observation: the settings are single-taxi."""
+    return jax.tree.map(lambda leaf: leaf[0], obs)
+
+
+def _bank(contexts: ContextArrays) -> RMBank:
+    return RMBank(compiled=contexts.rm, machines=())
+
+
+def new_episode(setup: Setup, contexts: ContextArrays, key: jax.Array) -> tuple[Any, ...]:
+    """A uniformly drawn context, a reset env in it and its RM's start state (Algorithm 1).
+
+    Returns ``(obs, env_state, context, rm_state, label)``."""
+    context_key, reset_key = jax.random.split(key)
+    context = jax.random.randint(context_key, (), 0, contexts.num_contexts)
+    params = take(contexts.params, context)
+    obs, env_state = setup.env.reset(reset_key, params)
+    label = setup.labels(env_state, params)
+    rm_state = bank_start_state(_bank(contexts), context, label)
+    return taxi0(obs), env_state, context, rm_state, label
+
+
+def rm_transition(
+    setup: Setup, contexts: ContextArrays, env_state: Any, context: jax.Array, u: jax.Array
+) -> tuple[jax.Array, ...]:
+    """``(label, u', RM reward, shaped RM reward, RM done)`` after an env step."""
+    label = setup.labels(env_state, take(contexts.params, context))
+    u_next, reward, done = bank_step(_bank(contexts), context, u, label)
+    # Shaping from potentials: r + gamma phi(u') - phi(u) is what `shaped_machine` pays on
+    # each edge, without stepping a second (shaped) bank.
+    phi = contexts.potentials[context]
+    shaped = reward + setup.config.shaping_gamma * phi[u_next] - phi[u]
+    return label, u_next, reward, shaped, done
+
+
+def start_episodes(
+    setup: Setup, contexts: ContextArrays, going: tuple[Any, ...], done: jax.Array,
+    key: jax.Array,
+) -> tuple[Any, ...]:  # fmt: skip
+    """Where ``done``, a new episode (:func:`new_episode` with ``key``) replaces ``going``
+    (the running episode's ``(obs, env_state, context, rm_state, label)``)."""
+    fresh = new_episode(setup, contexts, key)
+    return jax.tree.map(lambda new, old: jnp.where(done, new, old), fresh, going)
