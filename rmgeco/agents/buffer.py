@@ -6,7 +6,8 @@ filled slots. A batch of seeds is a buffer with one more leading axis (``jax.vma
 
 Built on flashbax (``flashbax.buffers.trajectory_buffer``, the functional core of its item
 buffer): it was checked to work under ``jax.vmap`` over seeds with nested pytree transitions
-(``tests/agents/test_buffer.py``), so its write and sampling index arithmetic is reused. It is
+(``tests/agents/test_buffer.py``), so its sampling and batched-write index arithmetic is
+reused; the per-step :func:`add` is a plain in-place update (see there). It is
 wrapped rather than exposed because flashbax stores ``[add_batch=1, time, ...]`` arrays and
 fixes the sample batch size when the buffer object is built; here the storage is plain
 ``[capacity, ...]`` (what checkpoints and the train loop see) and ``batch_size`` is an argument.
