@@ -32,7 +32,8 @@ from rmgeco.agents.config import DEFAULT, DQNConfig
 from rmgeco.env.config import EnvParams
 from rmgeco.env.multi_taxi import MultiTaxi
 from rmgeco.nn.dense_edges import DenseGraph, to_dense
-from rmgeco.nn.gnn import RMEncoder, gather_readout
+from rmgeco.nn.gnn import RMEncoder
+from rmgeco.nn.readout import gather_readout
 from rmgeco.rm.compiled import CompiledRM, machine_sizes, make_bank
 from rmgeco.rm.graph import EDGE_SHAPED_REWARD, NODE_PROPOSITIONS, RMGraph, stack_graphs, to_graph
 from rmgeco.rm.machine import RewardMachine

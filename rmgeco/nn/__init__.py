@@ -1,4 +1,5 @@
-"""Neural networks on arrays: graph encoders for reward machines (:mod:`rmgeco.nn.gnn`) and
+"""Neural networks on arrays: graph encoders for reward machines (:mod:`rmgeco.nn.gnn`, readouts in
+:mod:`rmgeco.nn.readout`) and
 the Q-networks (:mod:`rmgeco.nn.networks`, imported from there)."""
 
 from rmgeco.nn.gnn import (
@@ -7,10 +8,8 @@ from rmgeco.nn.gnn import (
     GATv2Layer,
     GINELayer,
     RMEncoder,
-    gather_readout,
-    masked_mean,
-    readout,
 )
+from rmgeco.nn.readout import gather_readout, masked_mean, readout
 
 __all__ = [
     "Edges",

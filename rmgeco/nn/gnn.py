@@ -25,7 +25,8 @@ such a reduction in the backward pass. So per-head arrays have no heads axis at 
 
 Once per batch. The GNN runs once per batch over a bank's graphs (``encode_nodes`` on the
 stacked bank gives ``[R, N, D]``), and each sample then gathers its rows by
-``(rm id, state)`` with :func:`gather_readout`, rather than running the GNN once per sample.
+``(rm id, state)`` with :func:`rmgeco.nn.readout.gather_readout`, rather than running the GNN
+once per sample.
 """
 
 from __future__ import annotations
@@ -39,6 +40,7 @@ import jax.numpy as jnp
 from rmgeco.nn.dense_edges import DenseEdges, DenseGraph
 from rmgeco.nn.dropout import HashDropout
 from rmgeco.nn.message_passing import BACKENDS, Edges, check_choice, make_edges
+from rmgeco.nn.readout import READOUTS, readout
 from rmgeco.rm.graph import RMGraph
 
 Array = jax.Array
@@ -47,7 +49,6 @@ Dropout = Callable[[Array], Array]
 AnyEdges = Edges | DenseEdges
 AnyGraph = RMGraph | DenseGraph
 LAYERS = ("gat", "gatv2", "gine")
-READOUTS = ("current", "mean", "both")
 EDGE_FEATURES_IN = ("first", "all", "none")
 DROPOUT_IMPLS = ("threefry", "hash")
 _glorot = nn.initializers.glorot_uniform()
@@ -206,48 +207,6 @@ class GINELayer(nn.Module):
         return nn.Dense(self.features, name="mlp_1")(hidden)
 
 
-def masked_mean(node_embeddings: Array, node_mask: ArrayLike) -> Array:
-    """Mean of the real nodes' rows: ``[..., N, D], [..., N] -> [..., D]``."""
-    weights = jnp.asarray(node_mask, node_embeddings.dtype)
-    total = jnp.einsum("...nd,...n->...d", node_embeddings, weights)
-    return total / jnp.maximum(weights.sum(axis=-1), 1.0)[..., None]
-
-
-def readout(
-    node_embeddings: Array, node_mask: ArrayLike, state: ArrayLike, mode: str = "current"
-) -> Array:
-    """A graph's (or a batch's) embedding from its node embeddings ``[..., N, D]``.
-
-    ``"current"``: the row of RM state ``state`` (int ``[...]``); ``"mean"``: the mean of the
-    real nodes' rows; ``"both"``: the two concatenated (``[..., 2 D]``)."""
-    check_choice("readout", mode, READOUTS)
-    index = jnp.asarray(state, jnp.int32)[..., None, None]
-    current = jnp.take_along_axis(node_embeddings, index, axis=-2)[..., 0, :]
-    if mode == "current":
-        return current
-    mean = masked_mean(node_embeddings, node_mask)
-    return mean if mode == "mean" else jnp.concatenate([current, mean], axis=-1)
-
-
-def gather_readout(
-    bank_embeddings: Array,
-    bank_node_mask: ArrayLike,
-    rm_id: ArrayLike,
-    state: ArrayLike,
-    mode: str = "current",
-) -> Array:
-    """Per-sample embeddings ``[..., D]`` from a bank's node embeddings ``[R, N, D]`` (one
-    ``encode_nodes`` call on the stacked bank): rows ``(rm_id, state)`` (int ``[...]``
-    each); for ``"mean"`` each graph's mean is computed once, not once per sample."""
-    check_choice("readout", mode, READOUTS)
-    rm_id, state = jnp.asarray(rm_id, jnp.int32), jnp.asarray(state, jnp.int32)
-    current = bank_embeddings[rm_id, state]
-    if mode == "current":
-        return current
-    mean = masked_mean(bank_embeddings, bank_node_mask)[rm_id]
-    return mean if mode == "mean" else jnp.concatenate([current, mean], axis=-1)
-
-
 class RMEncoder(nn.Module):
     """Reward-machine graph encoder: ``depth`` message-passing layers, then a readout.
 
@@ -313,7 +272,7 @@ class RMEncoder(nn.Module):
 
     def encode_nodes(self, graph: AnyGraph, deterministic: bool = True) -> Array:
         """Every node's embedding, ``[..., N, D]``; padded nodes' rows are 0. Call it once on
-        a stacked bank and gather rows with :func:`gather_readout`."""
+        a stacked bank and gather rows with :func:`rmgeco.nn.readout.gather_readout`."""
         edges = make_edges(graph, self.backend)
         if self.layer != "gine":  # built once here, shared by the attention layers
             edges = edges.with_self_loops()

@@ -12,16 +12,9 @@ import numpy as np
 import pytest
 
 from rmgeco.nn.dense_edges import to_dense
-from rmgeco.nn.gnn import (
-    GATLayer,
-    GATv2Layer,
-    GINELayer,
-    RMEncoder,
-    gather_readout,
-    masked_mean,
-    readout,
-)
+from rmgeco.nn.gnn import GATLayer, GATv2Layer, GINELayer, RMEncoder
 from rmgeco.nn.message_passing import make_edges
+from rmgeco.nn.readout import gather_readout, masked_mean, readout
 from rmgeco.rm.graph import RMGraph, stack_graphs, to_graph
 from rmgeco.rm.machine import RewardMachine
 
