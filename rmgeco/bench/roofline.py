@@ -21,6 +21,7 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from rmgeco.agents.train import ChunkStats, env_step, init_state, learn
 from rmgeco.agents.train_config import ContextArrays, Setup
+from rmgeco.prng_cpu import unroll_threefry_on_cpu
 
 
 def compiled_flops(fn: Callable[..., Any], *args: Any) -> float:
@@ -35,6 +36,7 @@ def step_flops(setup: Setup, contexts: ContextArrays) -> dict[str, float]:
     """FLOPs of one seed's acting step and DQN update, and per env step
     (``acting + update / train_interval``, the paper's schedule of one update every
     ``train_interval`` steps; episode starts are left out, they cost a few per cent)."""
+    unroll_threefry_on_cpu()  # as the Trainer compiles them (XLA counts a loop body once)
     state = jax.eval_shape(lambda key: init_state(setup, contexts, key), jax.random.key(0))
     stats = jax.eval_shape(ChunkStats.zeros)
     acting = compiled_flops(lambda s, st: env_step(setup, contexts, s, st), state, stats)
