@@ -250,6 +250,48 @@ def test_chunk_stats_count_finished_episodes():
     assert np.all(host.successes <= host.episodes) and np.all(host.length_sum <= INTERVAL + 100)
 
 
+def test_episode_starts_under_a_cond_equal_starting_them_every_step():
+    # The chunk starts new episodes only on steps where some seed finished one; the
+    # reference starts them every step and keeps them where done (the loop before). With
+    # learning off the two must agree bit for bit.
+    quiet = dataclasses.replace(SMALL, learning_starts=10**6)
+    steps = 4 * INTERVAL  # long enough for every seed to end an episode (<= 100 steps)
+    seeds = 4 * jax.local_device_count()  # several per device: their episodes end apart
+    setup, source, _ = make_setup(
+        config(dqn=quiet, eval_interval=steps, total_steps=steps, num_seeds=seeds, **FULL),
+        contexts(),
+    )
+    trained = Trainer(setup, source)
+    axes = train.state_axes(trained.init(seed_keys(setup.config)))
+    acting = jax.vmap(lambda s, st: train.env_step(setup, source, s, st), (axes, 0),
+                      (axes, 0, 0, 0))  # fmt: skip
+    start = jax.vmap(lambda e, d, k: episodes.start_episodes(setup, source, e, d, k))
+
+    def body(carry, _):
+        state, stats, finished = carry
+        state, stats, done, keys = acting(state, stats)
+        going = (state.obs, state.env_state, state.context, state.rm_state, state.label)
+        obs, env_state, context, u, label = start(going, done, keys)
+        state = state.replace(obs=obs, env_state=env_state, context=context, rm_state=u,
+                              label=label, step=state.step + 1)  # fmt: skip
+        return (state, stats, finished + done), None
+
+    @jax.jit
+    def reference(state):
+        zeros = jax.vmap(lambda _: ChunkStats.zeros())(jnp.arange(seeds))
+        return jax.lax.scan(body, (state, zeros, jnp.zeros(seeds, int)), length=steps)[0]
+
+    expected, expected_stats, finished = reference(trained.init(seed_keys(setup.config)))
+    state, stats = trained.chunk(trained.init(seed_keys(setup.config)))
+    assert np.all(np.asarray(finished) > 0)  # episodes did end (and restart) in the chunk
+    fields = ("buffer", "env_state", "obs", "context", "rm_state", "label", "episode_return",
+              "episode_length", "step")  # fmt: skip
+    for name in fields:
+        jax.tree.map(np.testing.assert_array_equal, getattr(state, name), getattr(expected, name))
+    jax.tree.map(np.testing.assert_array_equal, stats, expected_stats)
+    np.testing.assert_array_equal(jax.random.key_data(state.key), jax.random.key_data(expected.key))
+
+
 SHARDED = """
 import dataclasses, jax, numpy as np
 from rmgeco.agents import checkpoint
