@@ -37,11 +37,11 @@ import jax.numpy as jnp
 import numpy as np
 
 from rmgeco.agents.config import DEFAULT, PAPER, DQNConfig
-from rmgeco.agents.episodes import new_episode, rm_transition
+from rmgeco.agents.episodes import new_episode, rm_transition, task_reward_of
 from rmgeco.agents.evaluate import horizon
 from rmgeco.agents.runner import train
-from rmgeco.agents.train_config import TrainConfig, make_setup
-from rmgeco.env.config import Event
+from rmgeco.agents.setup import make_setup
+from rmgeco.agents.train_config import TrainConfig
 from rmgeco.tasks.contexts import ContextSet, get_context_space
 
 EVAL_INTERVAL = 5_000
@@ -112,7 +112,7 @@ def random_success(contexts: ContextSet, episodes: int, seed: int = 0) -> tuple[
     ``episodes`` episodes per context, ending as evaluation episodes do (env termination,
     truncation or a terminal RM state)."""
     setup, source, _ = make_setup(TrainConfig(progress=False), contexts, ("source",))
-    max_steps, num_actions = horizon({"source": source}), setup.env.num_actions
+    max_steps, num_actions = horizon(setup, {"source": source}), setup.env.num_actions
 
     def episode(context: jax.Array, key: jax.Array) -> tuple[jax.Array, jax.Array]:
         start_key, key = jax.random.split(key)
@@ -127,13 +127,13 @@ def random_success(contexts: ContextSet, episodes: int, seed: int = 0) -> tuple[
             _, new_state, reward, term, trunc, info = setup.env.step(
                 step_key, env_state, action, params
             )
-            _, u_next, _, _, rm_done = rm_transition(setup, source, new_state, context, u)
+            _, u_next, rm_reward, _, rm_done = rm_transition(setup, source, new_state, context, u)
             keep = lambda old, new: jnp.where(done, old, new)  # noqa: E731
             return (
                 jax.tree.map(keep, env_state, new_state),
                 keep(u, u_next),
-                keep(total, total + reward[0]),
-                keep(success, success | info["events"][0, Event.OBJECTIVE]),
+                keep(total, total + task_reward_of(setup, reward, rm_reward)),
+                keep(success, success | setup.task.success(info, rm_reward, rm_done)),
                 done | term | trunc | rm_done,
                 key,
             )

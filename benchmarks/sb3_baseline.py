@@ -44,9 +44,9 @@ from gymnasium import spaces
 
 from rmgeco.agents.config import PAPER
 from rmgeco.agents.episodes import new_episode, rm_transition
-from rmgeco.agents.train_config import TrainConfig, make_setup
+from rmgeco.agents.setup import make_setup
+from rmgeco.agents.train_config import TrainConfig
 from rmgeco.env.bridge import observation_space
-from rmgeco.env.config import Event
 from rmgeco.tasks.contexts import get_context_space
 
 try:
@@ -112,7 +112,7 @@ class RMContextEnv(gym.Env):
         num_props = len(contexts.machines("source")[0].propositions)
         self.observation_space = spaces.Dict(
             {
-                "obs": observation_space(setup.env, arrays.params),
+                "obs": observation_space(setup.env.taxi, arrays.params),  # type: ignore[attr-defined]
                 "abstract_state": spaces.MultiBinary(num_props),
                 "rm_id": spaces.Discrete(self.num_contexts),
                 "rm_state": spaces.Discrete(num_states),
@@ -136,12 +136,12 @@ class RMContextEnv(gym.Env):
         obs, env_state, reward, terminated, truncated, info = self.setup.env.step(
             env_key, env_state, action, params
         )
-        label, u_next, _, shaped, rm_done = rm_transition(
+        label, u_next, rm_reward, shaped, rm_done = rm_transition(
             self.setup, self.contexts, env_state, context, u
         )
         terminated = terminated | rm_done
-        success = info["events"][0, Event.OBJECTIVE]
-        host = (obs[0], label, context, u_next, shaped, reward[0], terminated, truncated, success)
+        success = self.setup.task.success(info, rm_reward, rm_done)
+        host = (obs, label, context, u_next, shaped, reward, terminated, truncated, success)
         return key, env_state, host
 
     def _observation(self, obs, label, context, u) -> dict[str, Any]:

@@ -11,7 +11,7 @@ from collections.abc import Callable
 import tyro
 
 COMMANDS = {
-    "play": "drive a taxi from the keyboard on any named map",
+    "play": "drive a taxi on any named map, or the Office agent (--env office), from the keyboard",
     "train": "train one configuration: `rmgeco train --mods AS RS GECO --seeds 4 --out runs/x`",
     "reproduce": "a paper figure end to end: `rmgeco reproduce fig3 [--quick] [--resume]`",
     "transfer": "a custom transfer study: `rmgeco transfer --setting gn --variants AS+RS ...`",
@@ -33,7 +33,10 @@ def _play(args: list[str]) -> int:
     from rmgeco.play import PlayConfig, play, terminal_keys
 
     config = tyro.cli(
-        PlayConfig, args=args, prog="rmgeco play", description="Drive taxi 0 from the keyboard."
+        PlayConfig,
+        args=args,
+        prog="rmgeco play",
+        description="Drive taxi 0 (--env taxi) or the Office agent (--env office) from the keyboard.",
     )
     clear = "\x1b[2J\x1b[H" if sys.stdin.isatty() else ""
     play(config, terminal_keys(), show=lambda text: print(clear + text, flush=True))
@@ -79,7 +82,8 @@ def _bench(args: list[str]) -> int:
         for name in ("batched_steps_per_s", "single_steps_per_s", "gymnasium_steps_per_s"):
             print(f"{name:<24} {env_result[name]:>14,}")
         reference = env_result["original_reference_steps_per_s"]
-        print(f"(original environment: about {reference:,} steps/s)")
+        if reference is not None:
+            print(f"(original environment: about {reference:,} steps/s)")
     return 0
 
 

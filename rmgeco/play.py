@@ -1,19 +1,24 @@
-"""``rmgeco play``: drive taxi 0 from the keyboard on any map, one key per step.
+"""``rmgeco play``: drive taxi 0 (``--env taxi``) on any map, or the Office agent
+(``--env office``), from the keyboard, one key per step.
 
 Keys: arrows or w/a/s/d move; p pickup; o dropoff; space standby; e engine on; f engine off;
 r refuel; n new episode; q quit. After each key the map, the reward, the events and the return so far are shown.
+In the Office world (no reward of its own) the labels of the cell and those seen so far are
+shown instead.
 """
 
 from __future__ import annotations
 
 import sys
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass
+from typing import Literal
 
 import jax
 
 from rmgeco.env import make_env
 from rmgeco.env.maps import map_names
+from rmgeco.envs.office import PROPOSITIONS, make_office
 
 KEY_ACTIONS = {
     "s": "south", "\x1b[B": "south", "w": "north", "\x1b[A": "north",
@@ -21,12 +26,18 @@ KEY_ACTIONS = {
     "p": "pickup", "o": "dropoff", " ": "standby", "e": "engine_on", "f": "engine_off",
     "r": "refuel",
 }  # fmt: skip
+OFFICE_KEY_ACTIONS = {
+    "w": "up", "\x1b[A": "up", "d": "right", "\x1b[C": "right",
+    "s": "down", "\x1b[B": "down", "a": "left", "\x1b[D": "left",
+}  # fmt: skip
 
 
 @dataclass(frozen=True)
 class PlayConfig:
     """Options of an interactive session."""
 
+    env: Literal["taxi", "office"] = "taxi"
+    """World to play: Multi-Taxi, or the Office world (which reads only max_steps and seed)."""
     map: str = "SMALL_4X4_RMGECO"
     """Built-in map to drive on (see the list in the error for an unknown name)."""
     num_passengers: int = 1
@@ -45,14 +56,18 @@ class PlayConfig:
     """PRNG seed of the first episode."""
 
 
-def action_for(key: str, names: list[str]) -> int | None:
-    """The action index a key stands for in this env, or None."""
-    name = KEY_ACTIONS.get(key)
+def action_for(key: str, names: list[str], keys: Mapping[str, str] = KEY_ACTIONS) -> int | None:
+    """The action index a key stands for in this env (``keys``: key -> action name), or None."""
+    name = keys.get(key)
     return names.index(name) if name in names else None
 
 
 def play(config: PlayConfig, keys: Iterable[str], show: Callable[[str], None] = print) -> float:
-    """Run a session on a stream of keys; returns the return of the last episode."""
+    """Run a session on a stream of keys; returns the return of the last episode (0 in the
+    Office world, which pays no reward of its own)."""
+    if config.env == "office":
+        play_office(config, keys, show)
+        return 0.0
     if config.map not in map_names():
         raise ValueError(f"unknown map {config.map!r}; known maps: {', '.join(map_names())}")
     env, params = make_env(
@@ -95,6 +110,45 @@ def play(config: PlayConfig, keys: Iterable[str], show: Callable[[str], None] = 
                 f"episode over ({'terminated' if terminated else 'truncated'}); n for a new one, q to quit"
             )
     return total
+
+
+def play_office(
+    config: PlayConfig, keys: Iterable[str], show: Callable[[str], None] = print
+) -> list[str]:
+    """Drive the Office agent on a stream of keys; returns the letters seen in the last
+    episode, in order (a repeat on the same cell counted once)."""
+    env, params = make_office(max_steps=config.max_steps)
+    names, step, labels = env.action_names(), jax.jit(env.step), jax.jit(env.labels)
+    key = jax.random.key(config.seed)
+    _, state = env.reset(key, params)
+    seen: list[str] = []
+    keys_help = "w up, d right, s down, a left (or arrows)"
+    show(f"{env.render(state, params)}\nkeys: {keys_help}; q quits, n restarts")
+    for pressed in keys:
+        if pressed == "q":
+            break
+        if pressed == "n":
+            _, state = env.reset(key, params)
+            seen = []
+            show(f"new episode\n{env.render(state, params)}")
+            continue
+        action = action_for(pressed, names, OFFICE_KEY_ACTIONS)
+        if action is None:
+            show(f"key {pressed!r} does nothing here; keys: {keys_help}")
+            continue
+        if int(state.time) >= config.max_steps:
+            show("episode over (truncated); n for a new one, q to quit")
+            continue
+        _, next_state, _, _, truncated, _ = step(key, state, action, params)
+        here = [PROPOSITIONS[i] for i, flag in enumerate(labels(next_state, params)) if flag]
+        # Bumping into a wall on an object's cell is no new visit.
+        if here and bool((next_state.position != state.position).any()):
+            seen += here
+        state = next_state
+        show(f"{env.render(state, params)}\n{names[action]}: seen {' '.join(seen) or '-'}")
+        if truncated:
+            show("episode over (truncated); n for a new one, q to quit")
+    return seen
 
 
 def terminal_keys() -> Iterator[str]:

@@ -126,7 +126,7 @@ def test_a_killed_study_resumes_to_the_same_results(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize("name", ["settings-ap", "settings-pd", "settings-pdfc"])
 def test_the_other_settings_presets_set_up(name: str) -> None:
-    from rmgeco.agents.train_config import make_setup
+    from rmgeco.agents.setup import make_setup
     from rmgeco.experiments.protocol import context_set
 
     config = PRESETS[name]

@@ -7,7 +7,8 @@ import jax.numpy as jnp
 import pytest
 
 from rmgeco.agents.config import PAPER
-from rmgeco.agents.train_config import TrainConfig, encode_bank, make_setup
+from rmgeco.agents.setup import encode_bank, make_setup
+from rmgeco.agents.train_config import TrainConfig
 from rmgeco.bench.roofline import compiled_flops, matmul_peak_gflops, step_flops
 from rmgeco.bench.train_bench import TrainBenchConfig, format_table, run_train_bench
 from rmgeco.tasks.contexts import get_context_space

@@ -85,7 +85,9 @@ PAPER = dataclasses.replace(
     reward_scale=1.0,
     bootstrap_on_truncation=False,
 )
-PRESETS: dict[str, DQNConfig] = {"default": DEFAULT, "paper": PAPER}
+OFFICE = dataclasses.replace(DEFAULT, gamma=0.9)
+"""``DEFAULT`` with the Office protocol's discount, 0.9 (``reference/office-world-facts.md``)."""
+PRESETS: dict[str, DQNConfig] = {"default": DEFAULT, "paper": PAPER, "office": OFFICE}
 
 
 def preset(name: str) -> DQNConfig:

@@ -14,20 +14,15 @@ from typing import Any
 import jax
 import jax.numpy as jnp
 
-from rmgeco.agents.train_config import ContextArrays, Setup
+from rmgeco.agents.setup import ContextArrays, Setup
 from rmgeco.rm.compiled import RMBank, bank_start_state, bank_step
 
-__all__ = ["new_episode", "rm_transition", "start_episodes", "take", "taxi0"]
+__all__ = ["new_episode", "rm_transition", "start_episodes", "take", "task_reward_of"]
 
 
 def take(tree: Any, index: jax.Array) -> Any:
     """Row ``index`` of every leaf (one context's params out of a batch)."""
     return jax.tree.map(lambda leaf: leaf[index], tree)
-
-
-def taxi0(obs: Any) -> Any:
-    """Taxi 0's observation: the settings are single-taxi."""
-    return jax.tree.map(lambda leaf: leaf[0], obs)
 
 
 def _bank(contexts: ContextArrays) -> RMBank:
@@ -42,22 +37,27 @@ def new_episode(setup: Setup, contexts: ContextArrays, key: jax.Array) -> tuple[
     context = jax.random.randint(context_key, (), 0, contexts.num_contexts)
     params = take(contexts.params, context)
     obs, env_state = setup.env.reset(reset_key, params)
-    label = setup.labels(env_state, params)
+    label = setup.task.labels(env_state, params)
     rm_state = bank_start_state(_bank(contexts), context, label)
-    return taxi0(obs), env_state, context, rm_state, label
+    return obs, env_state, context, rm_state, label
 
 
 def rm_transition(
     setup: Setup, contexts: ContextArrays, env_state: Any, context: jax.Array, u: jax.Array
 ) -> tuple[jax.Array, ...]:
     """``(label, u', RM reward, shaped RM reward, RM done)`` after an env step."""
-    label = setup.labels(env_state, take(contexts.params, context))
+    label = setup.task.labels(env_state, take(contexts.params, context))
     u_next, reward, done = bank_step(_bank(contexts), context, u, label)
     # Shaping from potentials: r + gamma phi(u') - phi(u) is what `shaped_machine` pays on
     # each edge, without stepping a second (shaped) bank.
     phi = contexts.potentials[context]
     shaped = reward + setup.config.shaping_gamma * phi[u_next] - phi[u]
     return label, u_next, reward, shaped, done
+
+
+def task_reward_of(setup: Setup, env_reward: jax.Array, rm_reward: jax.Array) -> jax.Array:
+    """The task's reward of a step (unshaped): the env's, or the RM's (``reward_source``)."""
+    return rm_reward if setup.task.reward_source == "rm" else env_reward
 
 
 def start_episodes(

@@ -2,10 +2,10 @@
 
 Per seed and context set, ``episodes`` episodes of every context run together (``vmap`` over
 contexts x episodes) in one ``lax.while_loop`` that stops when all have ended, bounded by the
-env's ``max_steps``. Each reports the environment's own unshaped return, whether the
-objective was met (``Event.OBJECTIVE``) and its length. An episode ends as in training: env
+env's ``max_steps``. Each reports the task's unshaped return (the env's or the RM's, as the
+task says), whether the task's objective was met (``Task.success``) and its length. An episode ends as in training: env
 termination, truncation, or a terminal RM state. The GNN runs once per evaluation over the
-set's RM bank (deterministic), and the taxi's start cells come from a key that is the same
+set's RM bank (deterministic), and random start states come from a key that is the same
 at every evaluation (common random numbers: curves move with the policy, not the starts).
 """
 
@@ -21,10 +21,9 @@ import numpy as np
 from flax import struct
 
 from rmgeco.agents import dqn
-from rmgeco.agents.episodes import new_episode, rm_transition
+from rmgeco.agents.episodes import new_episode, rm_transition, take, task_reward_of
 from rmgeco.agents.seeds import run_seeds, seed_parallel
-from rmgeco.agents.train_config import ContextArrays, Setup, agent_inputs, encode_bank
-from rmgeco.env.config import UNLIMITED, Event
+from rmgeco.agents.setup import ContextArrays, Setup, agent_inputs, encode_bank
 from rmgeco.prng_cpu import unroll_threefry_on_cpu
 
 Policy = Callable[[dqn.Inputs, Any, jax.Array], jax.Array]
@@ -35,7 +34,7 @@ Policy = Callable[[dqn.Inputs, Any, jax.Array], jax.Array]
 class EvalResult(struct.PyTreeNode):
     """Per-episode results, ``[..., C, E]`` (seeds, contexts, episodes)."""
 
-    episode_return: jax.Array  # float32: the env's unshaped return
+    episode_return: jax.Array  # float32: the task's unshaped return
     success: jax.Array  # bool: the objective was met
     length: jax.Array  # int32: steps until the episode ended
 
@@ -73,21 +72,21 @@ def _step(
     inputs = agent_inputs(setup, contexts, episode.obs, episode.context, episode.rm_state,
                           episode.label, nodes)  # fmt: skip
     action = policy(inputs, episode.env_state, episode.context)
-    params = jax.tree.map(lambda leaf: leaf[episode.context], contexts.params)
+    params = take(contexts.params, episode.context)
     # Deterministic actions draw no randomness in the env step, so a constant key serves.
     obs, env_state, reward, terminated, truncated, info = setup.env.step(
         jax.random.key(0), episode.env_state, action, params
     )
-    label, u_next, _, _, rm_done = rm_transition(
+    label, u_next, rm_reward, _, rm_done = rm_transition(
         setup, contexts, env_state, episode.context, episode.rm_state
     )
     result = episode.result
     stepped = _Episode(
-        obs=jax.tree.map(lambda leaf: leaf[0], obs), env_state=env_state,
+        obs=obs, env_state=env_state,
         context=episode.context, rm_state=u_next, label=label,
         result=EvalResult(
-            episode_return=result.episode_return + reward[0],
-            success=result.success | info["events"][0, Event.OBJECTIVE],
+            episode_return=result.episode_return + task_reward_of(setup, reward, rm_reward),
+            success=result.success | setup.task.success(info, rm_reward, rm_done),
             length=result.length + 1,
         ),
         done=terminated | truncated | rm_done,
@@ -120,10 +119,15 @@ def evaluate_set(
     return episode.result
 
 
-def horizon(sets: Mapping[str, ContextArrays]) -> int:
+UNBOUNDED = 2**30
+"""A step limit this large or larger (Multi-Taxi's ``UNLIMITED``) means none."""
+
+
+def horizon(setup: Setup, sets: Mapping[str, ContextArrays]) -> int:
     """The longest episode any set allows: the largest ``max_steps``; an error if unbounded."""
-    longest = max(int(np.max(np.asarray(c.params.max_steps))) for c in sets.values())
-    if longest >= UNLIMITED:
+    limits = jax.vmap(setup.env.max_steps)
+    longest = max(int(np.max(np.asarray(limits(c.params)))) for c in sets.values())
+    if longest >= UNBOUNDED:
         raise ValueError("evaluation needs a finite max_steps in every context")
     return longest
 
@@ -155,7 +159,7 @@ class Evaluator:
     def __post_init__(self) -> None:
         unroll_threefry_on_cpu()  # same bits, no rolled loop (rmgeco.prng_cpu)
         self.traces = 0
-        self.max_steps = horizon(self.sets)
+        self.max_steps = horizon(self.setup, self.sets)
         self.contexts, self.slices = concatenate(self.sets)
         self._run = jax.jit(
             seed_parallel(self._batch, (None, 0, 0), 0, run_seeds(self.setup.config.num_seeds))

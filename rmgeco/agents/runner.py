@@ -29,10 +29,11 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rmgeco.agents import checkpoint, dqn
 from rmgeco.agents.evaluate import EvalResult, Evaluator, eval_table
 from rmgeco.agents.results import EarlyStopping, Results, real_seeds, train_table
+from rmgeco.agents.setup import ContextArrays, Setup, make_setup
 from rmgeco.agents.start import StartFrom
 from rmgeco.agents.train import Trainer, TrainState, pad_seeds, run_seeds, seed_keys
-from rmgeco.agents.train_config import ContextArrays, Setup, TrainConfig, make_setup
-from rmgeco.tasks.contexts import ContextSet
+from rmgeco.agents.train_config import TrainConfig
+from rmgeco.core.contexts import ContextSet
 
 EVAL_STREAM = 0x5EED
 """Evaluation keys are ``fold_in(run key, EVAL_STREAM)``, apart from the training stream."""

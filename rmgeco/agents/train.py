@@ -31,10 +31,16 @@ import jax.numpy as jnp
 from flax import struct
 
 from rmgeco.agents import buffer, dqn
-from rmgeco.agents.episodes import new_episode, rm_transition, start_episodes, take, taxi0
+from rmgeco.agents.episodes import (
+    new_episode,
+    rm_transition,
+    start_episodes,
+    take,
+    task_reward_of,
+)  # fmt: skip
 from rmgeco.agents.seeds import pad_seeds, run_seeds, seed_keys, seed_parallel
-from rmgeco.agents.train_config import ContextArrays, Setup, TrainConfig, agent_inputs, encode_bank
-from rmgeco.env.config import Event
+from rmgeco.agents.setup import ContextArrays, Setup, agent_inputs, encode_bank
+from rmgeco.agents.train_config import TrainConfig
 from rmgeco.prng_cpu import unroll_threefry_on_cpu
 
 __all__ = [
@@ -53,7 +59,7 @@ class TrainState(struct.PyTreeNode):
     context: jax.Array  # int32: the episode's context index (= its RM id)
     rm_state: jax.Array  # int32: the current RM state u
     label: jax.Array  # bool[P]: the current env state's propositions
-    episode_return: jax.Array  # float32: the env's (unshaped) return so far
+    episode_return: jax.Array  # float32: the task's (unshaped) return so far
     episode_length: jax.Array  # int32
     embeddings: jax.Array | None  # float32[C, N, D]: the online GNN's, for acting
     target_embeddings: jax.Array | None  # float32[C, N, D]: the target GNN's (GECO only)
@@ -110,24 +116,24 @@ def env_step(setup: Setup, contexts: ContextArrays, state: TrainState, stats: Ch
     obs, env_state, reward, terminated, truncated, info = setup.env.step(
         env_key, state.env_state, action, params
     )
-    label, u_next, _, shaped, rm_done = rm_transition(
+    label, u_next, rm_reward, shaped, rm_done = rm_transition(
         setup, contexts, env_state, state.context, state.rm_state
     )
     # A terminal RM state ends the episode too (the reward-machines convention); in the
-    # shipped settings it coincides with the env's objective.
+    # Multi-Taxi settings it coincides with the env's objective.
     terminated = terminated | rm_done
-    env_reward = reward[0]
+    task_reward = task_reward_of(setup, reward, rm_reward)
     transition = buffer.Transition(
-        obs=state.obs, action=action, next_obs=taxi0(obs), terminated=terminated,
-        reward=shaped if config.reward_shaping else env_reward,  # the original used 0 here
+        obs=state.obs, action=action, next_obs=obs, terminated=terminated,
+        reward=shaped if config.reward_shaping else task_reward,  # the original used 0 here
         truncated=truncated, extras=_extras(setup, state, label, u_next),
     )  # fmt: skip
-    episode_return = state.episode_return + env_reward
+    episode_return = state.episode_return + task_reward
     done = terminated | truncated
-    success = info["events"][0, Event.OBJECTIVE]
+    success = setup.task.success(info, rm_reward, rm_done)
     stats = stats.count_episode(done, success, episode_return, state.episode_length + 1)
     state = state.replace(
-        buffer=buffer.add(state.buffer, transition), env_state=env_state, obs=taxi0(obs),
+        buffer=buffer.add(state.buffer, transition), env_state=env_state, obs=obs,
         rm_state=u_next, label=label, key=key,
         episode_return=jnp.where(done, 0.0, episode_return),
         episode_length=jnp.where(done, 0, state.episode_length + 1),

@@ -1,33 +1,42 @@
-"""Throughput of the Multi-Taxi environment: batched, single and through the Gymnasium adapter.
+"""Throughput of an environment: batched, single and through the Gymnasium adapter.
 
-All three use the Grid Navigation options of the paper (the 4x4 map, pickup only, one
-passenger, max_steps 100), random actions and automatic resets.
+``env="taxi"`` (the default) measures Multi-Taxi with the Grid Navigation options of the paper
+(the 4x4 map, pickup only, one passenger, max_steps 100); ``env="office"`` the Office world
+of the published map (max_steps 1000). All three measurements use random actions and
+automatic resets, the same way for both worlds.
 """
 
 from __future__ import annotations
 
 import time
 from dataclasses import asdict, dataclass
-from typing import Any
+from typing import Any, Literal
 
 import jax
 import numpy as np
 
-from rmgeco.env import AutoReset, EnvParams, MultiTaxi, make_env
+from rmgeco.env import AutoReset, MultiTaxi, make_env
+from rmgeco.envs.office import Office, make_office
 
 GRID_NAVIGATION: dict[str, Any] = {
     "domain_map": "SMALL_4X4_RMGECO",
     "pickup_only": True,
     "max_steps": 100,
 }
+OFFICE: dict[str, Any] = {"max_steps": 1000}
 ORIGINAL_STEPS_PER_S = 25_000
-"""The original environment (one env, Python), as measured on this machine before rmgeco."""
+"""The original Multi-Taxi environment (one env, Python), as measured on this machine before
+rmgeco (no such measurement exists for Office)."""
+GYMNASIUM_IDS = {"taxi": "rmgeco/MultiTaxi-v0", "office": "rmgeco/Office-v0"}
+BenchedEnv = MultiTaxi | Office
 
 
 @dataclass(frozen=True)
 class EnvBenchConfig:
     """Sizes of the environment benchmark."""
 
+    env: Literal["taxi", "office"] = "taxi"
+    """World to measure: Multi-Taxi (Grid Navigation options) or Office (published map)."""
     batch_size: int = 4096
     """Environments stepped together in the batched measurement."""
     batched_steps: int = 500
@@ -42,22 +51,55 @@ class EnvBenchConfig:
     """PRNG seed."""
 
 
-def _rollout(env: AutoReset, params: EnvParams, num_envs: int, num_steps: int):
+@dataclass(frozen=True)
+class ResetOnDone:
+    """Same-step automatic reset of any :class:`Environment` whose steps draw no randomness
+    (the reset reuses the step's key), as :class:`rmgeco.env.AutoReset` does for Multi-Taxi."""
+
+    env: Any
+
+    @property
+    def num_actions(self) -> int:
+        return self.env.num_actions
+
+    def reset(self, key: jax.Array, params: Any) -> tuple[Any, Any]:
+        return self.env.reset(key, params)
+
+    def step(self, key: jax.Array, state: Any, action: jax.Array, params: Any):
+        obs, state, reward, terminated, truncated, info = self.env.step(key, state, action, params)
+        new_obs, new_state = self.env.reset(key, params)
+        done = terminated | truncated
+        pick = lambda fresh, old: jax.lax.select(done, fresh, old)  # noqa: E731
+        obs, state = jax.tree.map(pick, new_obs, obs), jax.tree.map(pick, new_state, state)
+        return obs, state, reward, terminated, truncated, info
+
+
+def _auto_reset(env: BenchedEnv) -> Any:
+    """The env with automatic resets, and the shape of one env's action (Multi-Taxi takes
+    one action per taxi)."""
+    return (AutoReset(env), (1,)) if isinstance(env, MultiTaxi) else (ResetOnDone(env), ())
+
+
+def _rollout(env: BenchedEnv, params: Any, num_envs: int, num_steps: int):
     """A jittable function of a key: ``num_steps`` random-action steps of ``num_envs`` envs."""
+    env, action_shape = _auto_reset(env)
     step = jax.vmap(env.step, in_axes=(0, 0, 0, None))
     reset = jax.vmap(env.reset, in_axes=(0, None))
 
-    def run(key: jax.Array) -> jax.Array:
+    def run(key: jax.Array) -> tuple[jax.Array, Any]:
         _, state = reset(jax.random.split(key, num_envs), params)
 
         def body(state, step_key):
             action_key, env_key = jax.random.split(step_key)
-            actions = jax.random.randint(action_key, (num_envs, 1), 0, env.num_actions)
+            shape = (num_envs, *action_shape)
+            actions = jax.random.randint(action_key, shape, 0, env.num_actions)
             _, state, reward, *_ = step(jax.random.split(env_key, num_envs), state, actions, params)
             return state, reward.sum()
 
-        _, rewards = jax.lax.scan(body, state, jax.random.split(key, num_steps))
-        return rewards.sum()
+        state, rewards = jax.lax.scan(body, state, jax.random.split(key, num_steps))
+        # The final state too: Office's reward is a constant, and XLA drops the steps of a
+        # scan whose results nothing reads.
+        return rewards.sum(), state
 
     return run
 
@@ -73,11 +115,11 @@ def _best_time(fn, args_for_repeat, repeats: int) -> float:
     return min(times)
 
 
-def batched_steps_per_s(env: MultiTaxi, params: EnvParams, config: EnvBenchConfig) -> float:
+def batched_steps_per_s(env: BenchedEnv, params: Any, config: EnvBenchConfig) -> float:
     """Steps/s of a batch split over every host device (``pmap``), one jitted scan each."""
     devices = jax.local_device_count()
     per_device = config.batch_size // devices
-    run = jax.pmap(_rollout(AutoReset(env), params, per_device, config.batched_steps))
+    run = jax.pmap(_rollout(env, params, per_device, config.batched_steps))
 
     def keys(r: int) -> jax.Array:
         return jax.random.split(jax.random.key(config.seed + r), devices)
@@ -86,9 +128,9 @@ def batched_steps_per_s(env: MultiTaxi, params: EnvParams, config: EnvBenchConfi
     return per_device * devices * config.batched_steps / seconds
 
 
-def single_steps_per_s(env: MultiTaxi, params: EnvParams, config: EnvBenchConfig) -> float:
+def single_steps_per_s(env: BenchedEnv, params: Any, config: EnvBenchConfig) -> float:
     """Steps/s of one environment in a jitted scan."""
-    run = jax.jit(_rollout(AutoReset(env), params, 1, config.single_steps))
+    run = jax.jit(_rollout(env, params, 1, config.single_steps))
     seconds = _best_time(run, lambda r: jax.random.key(config.seed + r), config.repeats)
     return config.single_steps / seconds
 
@@ -97,7 +139,8 @@ def gymnasium_steps_per_s(config: EnvBenchConfig) -> float:
     """Steps/s of the Gymnasium adapter in a plain Python loop (reset when an episode ends)."""
     import gymnasium
 
-    env = gymnasium.make("rmgeco/MultiTaxi-v0", disable_env_checker=True, **GRID_NAVIGATION)
+    options = GRID_NAVIGATION if config.env == "taxi" else OFFICE
+    env = gymnasium.make(GYMNASIUM_IDS[config.env], disable_env_checker=True, **options)
     env.reset(seed=config.seed)
     env.action_space.seed(config.seed)
     actions = [env.action_space.sample() for _ in range(config.gymnasium_steps)]
@@ -116,18 +159,24 @@ def gymnasium_steps_per_s(config: EnvBenchConfig) -> float:
 
 
 def run_env_bench(config: EnvBenchConfig) -> dict[str, Any]:
-    """Every measurement, as one JSON-ready dict."""
-    env, params = make_env(**GRID_NAVIGATION)
+    """Every measurement, as one JSON-ready dict (``original_reference_steps_per_s`` is None
+    for Office)."""
+    env: BenchedEnv
+    params: Any
+    if config.env == "taxi":
+        env, params = make_env(**GRID_NAVIGATION)
+    else:
+        env, params = make_office(**OFFICE)
     return {
         "batched_steps_per_s": round(batched_steps_per_s(env, params, config)),
         "single_steps_per_s": round(single_steps_per_s(env, params, config)),
         "gymnasium_steps_per_s": round(gymnasium_steps_per_s(config)),
-        "original_reference_steps_per_s": ORIGINAL_STEPS_PER_S,
+        "original_reference_steps_per_s": ORIGINAL_STEPS_PER_S if config.env == "taxi" else None,
         "devices": jax.local_device_count(),
         "backend": jax.default_backend(),
         "jax_version": jax.__version__,
         "config": asdict(config),
-        "options": GRID_NAVIGATION,
+        "options": GRID_NAVIGATION if config.env == "taxi" else OFFICE,
     }
 
 

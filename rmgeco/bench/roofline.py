@@ -19,8 +19,8 @@ import jax.numpy as jnp
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
+from rmgeco.agents.setup import ContextArrays, Setup
 from rmgeco.agents.train import ChunkStats, env_step, init_state, learn
-from rmgeco.agents.train_config import ContextArrays, Setup
 from rmgeco.prng_cpu import unroll_threefry_on_cpu
 
 

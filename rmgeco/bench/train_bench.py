@@ -30,10 +30,11 @@ from typing import Any
 import jax
 
 from rmgeco.agents.config import PAPER
+from rmgeco.agents.setup import make_setup
 from rmgeco.agents.train import Trainer, seed_keys
-from rmgeco.agents.train_config import TrainConfig, make_setup
+from rmgeco.agents.train_config import TrainConfig
 from rmgeco.bench.roofline import matmul_peak_gflops, step_flops
-from rmgeco.tasks.contexts import get_context_space
+from rmgeco.registry import get_context_space
 
 VARIANTS: dict[str, dict[str, Any]] = {
     "plain": {},

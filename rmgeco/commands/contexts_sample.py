@@ -5,8 +5,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from rmgeco.commands.rm_show import parse_sector_size
-from rmgeco.tasks.contexts import ContextSet, get_context_space
+from rmgeco.core.contexts import ContextSet
+from rmgeco.core.task import parse_resolution
+from rmgeco.registry import get_context_space
 
 
 @dataclass(frozen=True)
@@ -14,9 +15,9 @@ class ContextsSampleConfig:
     """What to draw."""
 
     space: str = "obstacles"
-    """Context space: obstacles, fixed-entities or changing-entities."""
+    """Context space: obstacles, fixed-entities, changing-entities (Multi-Taxi), tasks, objects (Office)."""
     setting: str = "gn"
-    """Task setting: gn, ap, pd or pdfc."""
+    """Task: gn, ap, pd, pdfc (Multi-Taxi) or office."""
     num_source: int = 10
     """Source contexts to draw."""
     num_target: int = 1
@@ -44,7 +45,7 @@ def sample(config: ContextsSampleConfig) -> tuple[ContextSet, str]:
         config.num_source,
         config.num_target,
         config.seed,
-        parse_sector_size(config.sector_size),
+        parse_resolution(config.sector_size),
         **options,
     )
     config.out.parent.mkdir(parents=True, exist_ok=True)

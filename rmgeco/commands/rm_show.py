@@ -5,30 +5,33 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
-from rmgeco.env.multi_taxi import make_env
+from rmgeco.core.contexts import Context
+from rmgeco.core.task import Task, parse_resolution
+from rmgeco.registry import get_context_space, get_domain, make_task
 from rmgeco.rm.draw import draw
 from rmgeco.rm.machine import RewardMachine
 from rmgeco.rm.shaping import potentials, shaped_edges
-from rmgeco.tasks.contexts import get_context_space
-from rmgeco.tasks.machines import build_machine
-from rmgeco.tasks.sectors import SectorSize
-from rmgeco.tasks.settings import get_setting
 
 
 @dataclass(frozen=True)
 class RMShowConfig:
     """Which reward machine to show."""
 
-    setting: str = "gn"
-    """Task setting: gn, ap, pd or pdfc."""
+    env: str = "taxi"
+    """Environment: taxi (Multi-Taxi) or office."""
+    setting: str | None = None
+    """Task: gn, ap, pd, pdfc (Multi-Taxi) or office; default: the environment's first."""
+    task: str | None = None
+    """Office: which of its tasks, t1-t4 (default t1)."""
     map: str | None = None
-    """Built-in map name (default: the setting's map)."""
+    """Multi-Taxi: built-in map name (default: the setting's map)."""
     sector_size: str = "1"
-    """Sector side in cells, or 'whole' for the whole map as one sector."""
+    """Sector side in cells, or 'whole' for the whole map as one sector (Multi-Taxi)."""
     context_space: str | None = None
-    """Draw the context from this space (obstacles, fixed-entities, changing-entities);
-    without one the setting's own options are used (random entity cells)."""
+    """Draw the context from this space (obstacles, fixed-entities, changing-entities,
+    tasks, objects); without one the task's own options are used."""
     seed: int = 0
     """Seed of the context draw."""
     index: int = 0
@@ -39,28 +42,38 @@ class RMShowConfig:
     """Write the picture here (.png, .pdf or .svg)."""
 
 
-def parse_sector_size(text: str) -> SectorSize:
-    """'whole' (or 'none') -> None, else a positive number of cells."""
-    if text.lower() in {"whole", "none"}:
-        return None
-    if not text.isdigit() or int(text) < 1:
-        raise ValueError(f"sector size {text!r}; give a positive number of cells or 'whole'")
-    return int(text)
+def _options(config: RMShowConfig) -> dict[str, Any]:
+    options: dict[str, Any] = {}
+    if config.map is not None:
+        options["domain_map"] = config.map
+    if config.task is not None:
+        options["task"] = config.task
+    return options
+
+
+def task_and_context(config: RMShowConfig) -> tuple[Task, Context]:
+    """The task and the chosen context."""
+    domain = get_domain(config.env)
+    setting = config.setting or next(iter(domain.tasks))
+    if setting not in domain.tasks:
+        raise ValueError(
+            f"{config.env} has no task {setting!r}; allowed: {', '.join(domain.tasks)}"
+        )
+    resolution = parse_resolution(config.sector_size)
+    if config.context_space is None:
+        task = make_task(setting, _options(config), resolution)
+        return task, task.context({})
+    if config.index < 0:
+        raise ValueError(f"index {config.index}; give 0 or more")
+    space = get_context_space(config.context_space)
+    contexts = space.sample(setting, config.index + 1, 0, config.seed, resolution,
+                            **_options(config))  # fmt: skip
+    return contexts.task, contexts.source[config.index]
 
 
 def machine_for(config: RMShowConfig) -> RewardMachine:
     """The machine of the chosen context."""
-    setting = get_setting(config.setting)
-    sector_size = parse_sector_size(config.sector_size)
-    overrides = {} if config.map is None else {"domain_map": config.map}
-    if config.context_space is None:
-        _, params = make_env(**{**setting.env_options, **overrides})
-        return build_machine(setting, params, sector_size)
-    if config.index < 0:
-        raise ValueError(f"index {config.index}; give 0 or more")
-    space = get_context_space(config.context_space)
-    contexts = space.sample(setting, config.index + 1, 0, config.seed, sector_size, **overrides)
-    return contexts.source[config.index].machine
+    return task_and_context(config)[1].machine
 
 
 def describe(machine: RewardMachine, gamma: float) -> str:
@@ -83,8 +96,12 @@ def describe(machine: RewardMachine, gamma: float) -> str:
 
 
 def show(config: RMShowConfig) -> str:
-    machine = machine_for(config)
+    task, context = task_and_context(config)
+    machine = context.machine
     text = describe(machine, config.gamma)
+    optimum = getattr(task, "describe_optimum", None)  # optional in the Task protocol
+    if optimum is not None:
+        text += "\n" + optimum(context)
     if config.out is not None:
         config.out.parent.mkdir(parents=True, exist_ok=True)
         draw(machine, config.out, gamma=config.gamma)

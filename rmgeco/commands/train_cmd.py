@@ -16,8 +16,9 @@ from rmgeco.agents.config import preset
 from rmgeco.agents.mods import mod_fields, variant_name
 from rmgeco.agents.runner import Results, train
 from rmgeco.agents.train_config import TrainConfig
-from rmgeco.commands.rm_show import parse_sector_size
-from rmgeco.tasks.contexts import ContextSet, get_context_space
+from rmgeco.core.contexts import ContextSet
+from rmgeco.core.task import parse_resolution
+from rmgeco.registry import get_context_space
 
 
 @dataclass(frozen=True)
@@ -25,9 +26,9 @@ class TrainCommand:
     """What to train, on which contexts, and where to write it."""
 
     setting: str = "gn"
-    """Task setting: gn, ap, pd or pdfc."""
+    """Task: gn, ap, pd, pdfc (Multi-Taxi) or office."""
     context_space: str = "obstacles"
-    """Context space: obstacles, fixed-entities or changing-entities."""
+    """Context space: obstacles, fixed-entities, changing-entities (Multi-Taxi), tasks, objects (Office)."""
     num_source: int = 10
     """Source contexts (trained on)."""
     num_target: int = 1
@@ -41,7 +42,8 @@ class TrainCommand:
     mods: tuple[str, ...] = ()
     """Modifications: any of AS RS GECO GECOUPT (none: plain DQN)."""
     preset: str = "default"
-    """DQN hyperparameters: 'default' (learns) or 'paper' (the original's exactly)."""
+    """DQN hyperparameters: 'default' (learns), 'paper' (the original's exactly) or 'office'
+    (default with the Office protocol's gamma 0.9)."""
     seeds: int = 4
     """Independent runs trained together."""
     seed: int = 0
@@ -81,7 +83,7 @@ class TrainCommand:
             return ContextSet.load(self.contexts)
         return get_context_space(self.context_space).sample(
             self.setting, self.num_source, self.num_target, self.context_seed,
-            parse_sector_size(self.sector_size),
+            parse_resolution(self.sector_size),
         )  # fmt: skip
 
 

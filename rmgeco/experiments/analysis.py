@@ -2,7 +2,7 @@
 
 Scores are normalised per target context: ``(return - worst) / (optimal - worst)`` clipped to
 [0, 1], with ``optimal`` the exact solver's optimum of the context (mean over start cells,
-``rmgeco.tasks.optimum``) and ``worst`` the return of an episode that earns nothing but the
+the task's solver, e.g. ``rmgeco.tasks.optimum``) and ``worst`` the return of an episode that earns nothing but the
 step cost until ``max_steps``. A seed's curve is the mean over the target contexts. Then, per
 sector size, variant and source size, against the variant's scratch baseline on the target:
 jumpstart (JS), time-to-threshold (TT, censored where never reached), transfer ratio (TR),
@@ -17,29 +17,28 @@ from collections import defaultdict
 from collections.abc import Iterable, Sequence
 from typing import Any
 
-import jax
 import numpy as np
 
-from rmgeco.env.config import Event
 from rmgeco.experiments import metrics as m
 from rmgeco.experiments.config import ExperimentConfig
 from rmgeco.experiments.protocol import context_set
-from rmgeco.tasks.optimum import optimal_return
 
 METRICS = ("jumpstart", "time_to_threshold", "transfer_ratio", "auc", "final")
 Key = tuple[str, str, int]  # (sector label, variant, source size)
 
 
 def score_bounds(config: ExperimentConfig) -> tuple[np.ndarray, np.ndarray]:
-    """``(worst, optimal)`` returns of each target context, ``[num_target]`` each."""
+    """``(worst, optimal)`` returns of each target context, ``[num_target]`` each (the
+    task's ``return_bounds``)."""
     contexts = context_set(config, config.sector_sizes[0], min(config.source_sizes))
-    params = jax.tree.map(np.asarray, contexts.params("target"))
     worst, optimal = [], []
-    for i in range(len(contexts.target)):
-        one = jax.tree.map(lambda leaf, i=i: leaf[i], params)
-        optimal.append(optimal_return(contexts.env_options, one).mean)
-        step = float(one.reward_table[0][Event.STEP])
-        worst.append(int(one.max_steps[0]) * step + float(one.reward_table[0][Event.OUT_OF_TIME]))
+    for i, context in enumerate(contexts.target):
+        bounds = contexts.task.return_bounds(context)
+        if bounds is None:
+            raise ValueError(f"task {contexts.setting!r} has no exact optimum for target "
+                             f"context {i}: normalised transfer metrics need one")  # fmt: skip
+        worst.append(bounds.worst)
+        optimal.append(bounds.optimal)
     return np.asarray(worst), np.asarray(optimal)
 
 

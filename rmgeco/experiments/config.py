@@ -15,16 +15,15 @@ from typing import Any, Literal
 from rmgeco.agents.config import preset
 from rmgeco.agents.mods import mod_fields, variant_name
 from rmgeco.agents.train_config import TrainConfig
-from rmgeco.commands.rm_show import parse_sector_size
-from rmgeco.tasks.contexts import CONTEXT_SPACES
-from rmgeco.tasks.settings import get_setting
+from rmgeco.core.task import parse_resolution
+from rmgeco.registry import domain_of, get_context_space
 
 TransferFrom = Literal["best", "final"]
 
 
 def sector_label(size: str) -> str:
     """``"1"`` -> ``"1x1"``, ``"whole"`` -> ``"whole"``: how results name a sector size."""
-    parsed = parse_sector_size(size)
+    parsed = parse_resolution(size)
     return "whole" if parsed in (None, "whole") else f"{parsed}x{parsed}"
 
 
@@ -35,9 +34,10 @@ class ExperimentConfig:
     name: str = "custom"
     """Experiment name (the preset's, or your own)."""
     setting: str = "gn"
-    """Task setting: gn, ap, pd or pdfc."""
+    """Task: gn, ap, pd, pdfc (Multi-Taxi) or office (any registered task)."""
     context_space: str = "obstacles"
-    """Context space: obstacles, fixed-entities or changing-entities."""
+    """Context space: obstacles, fixed-entities, changing-entities (Multi-Taxi); tasks,
+    objects (Office)."""
     sector_sizes: tuple[str, ...] = ("whole", "2", "1")
     """RM resolutions: sector sides in cells, or 'whole' (the paper's 3 / 6 / 18 states)."""
     variants: tuple[str, ...] = ("AS+RS", "AS+RS+GECO")
@@ -62,7 +62,8 @@ class ExperimentConfig:
     eval_episodes: int = 10
     """Greedy episodes per context at each evaluation."""
     preset: str = "default"
-    """DQN hyperparameters: 'default' (learns) or 'paper' (the original's exactly)."""
+    """DQN hyperparameters: 'default' (learns), 'paper' (the original's exactly) or 'office'
+    (default with the Office protocol's gamma 0.9)."""
     gnn_readout: Literal["current", "mean", "both"] = "current"
     """GECO readout (fig8 compares 'current' and 'mean')."""
     transfer_from: TransferFrom = "best"
@@ -77,12 +78,12 @@ class ExperimentConfig:
     """Jumpstart averages the first this many evaluations after transfer."""
 
     def __post_init__(self) -> None:
-        get_setting(self.setting)
-        if self.context_space not in CONTEXT_SPACES:
-            allowed = ", ".join(CONTEXT_SPACES)
-            raise ValueError(f"unknown context space {self.context_space!r}; allowed: {allowed}")
+        domain_of(self.setting)
+        if not get_context_space(self.context_space).supports(self.setting):
+            raise ValueError(f"context space {self.context_space!r} does not draw "
+                             f"{self.setting!r} contexts")  # fmt: skip
         for size in self.sector_sizes:
-            parse_sector_size(size)
+            parse_resolution(size)
         self.all_variants()
         if not self.source_sizes or min(self.source_sizes) < 1:
             raise ValueError(f"source_sizes {self.source_sizes}: need at least one size >= 1")

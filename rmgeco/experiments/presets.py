@@ -1,5 +1,6 @@
 """The paper's figures as experiment presets, plus ``settings-ap`` / ``-pd`` / ``-pdfc`` (beyond
-the paper: its next step, the other task settings) and ``smoke``.
+the paper: its next step, the other task settings), ``office-tasks`` / ``office-objects``
+(transfer on the Office domain: the paper's "more complex domains") and ``smoke``.
 
 Each preset is an :class:`ExperimentConfig`; ``quick`` gives a version that runs in minutes
 on a 2-core CPU: fewer seeds and steps, and for the grids of fig3-like presets two of the
@@ -47,6 +48,23 @@ PRESETS: dict[str, ExperimentConfig] = {
             target_steps=50_000,
         )
         for setting in ("ap", "pd", "pdfc")
+    },
+    **{
+        f"office-{space}": ExperimentConfig(
+            name=f"office-{space}",
+            setting="office",
+            context_space=space,
+            sector_sizes=("1",),
+            variants=("AS+RS", "AS+RS+GECO"),
+            source_sizes=sizes,
+            seeds=15,
+            source_steps=100_000,
+            target_steps=50_000,
+            eval_interval=5_000,
+            eval_episodes=1,  # deterministic env and start: every greedy episode is the same
+            preset="office",
+        )
+        for space, sizes in (("tasks", (1, 3)), ("objects", (1, 5, 10)))
     },
     "smoke": ExperimentConfig(
         name="smoke",

@@ -28,13 +28,14 @@ import jax.numpy as jnp
 
 from rmgeco.agents import checkpoint
 from rmgeco.agents.runner import Results, Runner
+from rmgeco.agents.setup import make_setup
 from rmgeco.agents.start import StartFrom
 from rmgeco.agents.train import pad_seeds, run_seeds, seed_keys
-from rmgeco.agents.train_config import make_setup
-from rmgeco.commands.rm_show import parse_sector_size
+from rmgeco.core.contexts import ContextSet
+from rmgeco.core.task import parse_resolution
 from rmgeco.experiments.config import ExperimentConfig, sector_label
 from rmgeco.experiments.store import ResultsStore
-from rmgeco.tasks.contexts import ContextSet, get_context_space
+from rmgeco.registry import get_context_space
 
 PHASES = ("source", "transfer", "scratch")
 _SWAP = {"source": "target", "target": "source"}
@@ -76,7 +77,7 @@ def context_set(config: ExperimentConfig, sector_size: str, num_source: int) -> 
     size (drawn first from the same seed)."""
     return get_context_space(config.context_space).sample(
         config.setting, num_source, config.num_target, config.context_seed,
-        parse_sector_size(sector_size),
+        parse_resolution(sector_size),
     )  # fmt: skip
 
 

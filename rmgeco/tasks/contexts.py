@@ -1,36 +1,31 @@
-"""Context spaces and seeded, distinct source / target context sets (see ``docs/contexts.md``).
+"""Multi-Taxi's context spaces: seeded, distinct source / target sets (``docs/contexts.md``).
 
-A :class:`Context` is one MDP of the contextual MDP: full :class:`EnvParams` plus its reward
-machine. A :class:`ContextSpace` says what varies between contexts (the walls, or the
+A :class:`ContextSpace` says what varies between Multi-Taxi contexts (the walls, or the
 passengers' pinned cells) and whether the observation shows it; ``space.sample`` draws a
-:class:`ContextSet`. The paper does not define its spaces precisely; ours follow its
+:class:`rmgeco.core.contexts.ContextSet` of a Multi-Taxi task. The paper does not define its spaces precisely; ours follow its
 experiment code where it has any, and ``docs/contexts.md`` says where we chose.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import json
-import math
-from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 
-from rmgeco.atomic import write_text_atomic
-from rmgeco.env.config import EnvParams
-from rmgeco.env.multi_taxi import MultiTaxi, make_env, stack_params
+from rmgeco.core.contexts import Context, ContextSet, make_set
+from rmgeco.core.sampling import draw_distinct
 from rmgeco.env.options import TaxiOptions
-from rmgeco.rm.machine import RewardMachine
 from rmgeco.tasks import draws as walls
-from rmgeco.tasks.machines import build_machine
 from rmgeco.tasks.sectors import SectorSize
-from rmgeco.tasks.settings import TaskSetting, get_setting
+from rmgeco.tasks.settings import SETTINGS, TaskSetting, get_setting
 
-FORMAT = "rmgeco.contexts/1"
-Which = Literal["source", "target"]
+__all__ = [
+    "CONTEXT_SPACES", "Context", "ContextSet", "ContextSpace", "EntitySpace", "ObstacleSpace",
+    "get_context_space",
+]  # fmt: skip
+
 Description = walls.Description
 ENV_FIELDS = frozenset(f.name for f in dataclasses.fields(TaxiOptions))
 # The spaces set these themselves: pins per context, the observation from observe_entities.
@@ -38,143 +33,6 @@ SPACE_CONTROLLED = frozenset(
     {"observe_passenger_cells", "observe_destinations"}
     | {"passenger_start_cells", "passenger_destinations"}
 )
-
-
-@dataclass(frozen=True, eq=False)
-class Context:
-    """One context: its full env params, its reward machine, and ``description``, the env
-    options that vary between contexts (``domain_map`` rows, or pinned passenger cells).
-    ``make_env(**{**set.env_options, **description})`` rebuilds ``params``."""
-
-    params: EnvParams
-    machine: RewardMachine
-    description: Description
-
-
-@dataclass(frozen=True, eq=False)
-class ContextSet:
-    """Source and target contexts drawn from one space, sharing one static env config."""
-
-    space: str
-    setting: str
-    sector_size: SectorSize
-    seed: int
-    options: dict[str, Any]
-    """The keyword options ``sample`` was called with."""
-    env_options: dict[str, Any]
-    """Env options shared by every context (the setting's, the space's and the overrides)."""
-    source: tuple[Context, ...]
-    target: tuple[Context, ...]
-
-    def contexts(self, which: Which = "source") -> tuple[Context, ...]:
-        if which not in ("source", "target"):
-            raise ValueError(f"which: {which!r}; allowed: 'source', 'target'")
-        return self.source if which == "source" else self.target
-
-    def params(self, which: Which = "source") -> EnvParams:
-        """One batched EnvParams, leading axis = the contexts, for ``jax.vmap`` / indexing."""
-        contexts = self.contexts(which)
-        if not contexts:
-            raise ValueError(f"this set has no {which} contexts")
-        return stack_params([c.params for c in contexts])
-
-    def machines(self, which: Which = "source") -> list[RewardMachine]:
-        return [c.machine for c in self.contexts(which)]
-
-    def env(self) -> MultiTaxi:
-        """The environment (static config) every context of the set runs in."""
-        return make_env(**{**self.env_options, **self.source[0].description})[0]
-
-    def to_json(self) -> str:
-        """A readable JSON text of the set: the shared options and each context's varying
-        parts; machines and params are rebuilt from them on load."""
-        data = {
-            "format": FORMAT,
-            "space": self.space,
-            "setting": self.setting,
-            "sector_size": self.sector_size,
-            "seed": self.seed,
-            "options": self.options,
-            "env_options": self.env_options,
-            "source": [c.description for c in self.source],
-            "target": [c.description for c in self.target],
-        }
-        return _dumps(_encode(data)) + "\n"
-
-    @classmethod
-    def from_json(cls, text: str) -> ContextSet:
-        data = _decode(json.loads(text))
-        if data.get("format") != FORMAT:
-            raise ValueError(f"not a context set: format {data.get('format')!r}, need {FORMAT!r}")
-        sector = data["sector_size"]
-        build = lambda ds: build_contexts(data["setting"], data["env_options"], ds, sector)  # noqa: E731
-        return cls(
-            data["space"], data["setting"], sector, int(data["seed"]), data["options"],
-            data["env_options"], build(data["source"]), build(data["target"]),
-        )  # fmt: skip
-
-    def save(self, path: str | Path) -> None:
-        """Write atomically: a temporary file in the same folder, then a rename."""
-        write_text_atomic(path, self.to_json())
-
-    @classmethod
-    def load(cls, path: str | Path) -> ContextSet:
-        return cls.from_json(Path(path).read_text())
-
-
-def _encode(value: Any) -> Any:
-    """JSON-ready: tuples as lists, infinity as the string "inf" (JSON has no infinity)."""
-    if isinstance(value, dict):
-        return {str(k): _encode(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_encode(v) for v in value]
-    if isinstance(value, float) and math.isinf(value):
-        return "inf" if value > 0 else "-inf"
-    if isinstance(value, np.generic):
-        return value.item()
-    return value
-
-
-def _dumps(value: Any, level: int = 0) -> str:
-    """Indented JSON that keeps cells and other short lists of numbers on one line, and puts
-    each map row on its own line, so that a saved set reads like the maps it holds."""
-    pad, end = "  " * (level + 1), "  " * level
-    if isinstance(value, dict) and value:
-        items = [f"{pad}{json.dumps(k)}: {_dumps(v, level + 1)}" for k, v in value.items()]
-        return "{\n" + ",\n".join(items) + f"\n{end}}}"
-    if isinstance(value, list) and any(isinstance(v, dict | str) for v in value):
-        return "[\n" + ",\n".join(pad + _dumps(v, level + 1) for v in value) + f"\n{end}]"
-    return json.dumps(value)
-
-
-def _decode(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {k: _decode(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [_decode(v) for v in value]
-    return float(value) if value in ("inf", "-inf") else value
-
-
-def build_contexts(
-    setting: str,
-    env_options: dict[str, Any],
-    descriptions: Sequence[Description],
-    sector_size: SectorSize,
-) -> tuple[Context, ...]:
-    """One Context per description: params from ``make_env``, machine from ``build_machine``.
-
-    Raises ValueError if the descriptions would give different static configs (the whole set
-    must run in one compiled program).
-    """
-    contexts, config = [], None
-    for description in descriptions:
-        env, params = make_env(**{**env_options, **description})
-        if config is not None and env.config != config:
-            raise ValueError(f"context {description} changes the static env config")
-        config = env.config
-        machine = build_machine(setting, params, sector_size)
-        contexts.append(Context(params, machine, dict(description)))
-    return tuple(contexts)
 
 
 @dataclass(frozen=True)
@@ -190,6 +48,11 @@ class ContextSpace:
     name: str
     summary: str
     observe_entities: bool
+
+    def supports(self, setting: str) -> bool:
+        """Multi-Taxi's spaces draw contexts of its four settings."""
+        return setting in SETTINGS
+
     """Default of the ``observe_entities`` option."""
 
     space_options = frozenset({"observe_entities", "max_draws"})
@@ -233,12 +96,9 @@ class ContextSpace:
         candidates, env_options = self._candidates(rng, env_options, space_opts)
         needed = num_source + num_target
         max_draws = space_opts.get("max_draws") or max(1000, 100 * needed)
-        found = walls.draw_distinct(rng, candidates, needed, int(max_draws), self.name)
-        build = lambda ds: build_contexts(setting, env_options, ds, sector_size)  # noqa: E731
-        return ContextSet(
-            self.name, setting, sector_size, int(seed), dict(options), env_options,
-            build(found[num_target:]), build(found[:num_target]),
-        )  # fmt: skip
+        found = draw_distinct(rng, candidates, needed, int(max_draws), self.name)
+        return make_set(self.name, setting, sector_size, int(seed), dict(options), env_options,
+                        found[num_target:], found[:num_target])  # fmt: skip
 
     def _split(self, options: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
         space = {k: v for k, v in options.items() if k in self.space_options}

@@ -15,16 +15,15 @@ destination, under the env's own distinctness rules, and how many assignments ex
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 from collections import deque
-from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass
+from collections.abc import Iterable, Sequence
 from typing import Any
 
 import jax.numpy as jnp
 import numpy as np
 
+from rmgeco.core.sampling import Candidates
 from rmgeco.env.config import EnvParams
 from rmgeco.env.maps import MapArrays, format_map, parse_map, resolve_map
 from rmgeco.env.multi_taxi import make_env
@@ -135,55 +134,6 @@ def is_connected(params: EnvParams) -> bool:
             backward[target].add(cell)
     everything = set(free)
     return _reach(forward, free[0]) == everything and _reach(backward, free[0]) == everything
-
-
-@dataclass(frozen=True)
-class Candidates:
-    """What a space draws from: ``draw(rng)`` gives one candidate description (None: a dead
-    end, drawn again), ``valid`` checks it (once per distinct candidate), ``count`` is how
-    many distinct valid contexts exist (None: unknown), ``what`` names them in errors."""
-
-    draw: Callable[[np.random.Generator], Description | None]
-    valid: Callable[[Description], bool]
-    count: int | None
-    what: str
-
-
-def draw_distinct(
-    rng: np.random.Generator, candidates: Candidates, needed: int, max_draws: int, space: str
-) -> list[Description]:
-    """The first ``needed`` distinct valid candidates of a seeded stream of draws.
-
-    As the original (an oversample, de-duplicated), but the stream goes on until enough are
-    found, within ``max_draws``; each draw uses the same random calls whatever ``needed`` is,
-    so a smaller request gets a prefix of a larger one. Raises ValueError, with the count of
-    what exists, when more are requested than exist or the draws run out.
-    """
-    if candidates.count is not None and needed > candidates.count:
-        raise ValueError(
-            f"{space}: {needed} distinct contexts requested, but only {candidates.count} "
-            f"exist ({candidates.what})"
-        )
-    found: dict[str, Description] = {}
-    rejected: set[str] = set()
-    for _ in range(max_draws):
-        candidate = candidates.draw(rng)
-        if candidate is None:
-            continue
-        key = json.dumps(candidate, sort_keys=True)
-        if key in found or key in rejected:
-            continue
-        if not candidates.valid(candidate):
-            rejected.add(key)
-            continue
-        found[key] = candidate
-        if len(found) == needed:
-            return list(found.values())
-    exist = candidates.count if candidates.count is not None else "an unknown number of"
-    raise ValueError(
-        f"{space}: found only {len(found)} distinct valid contexts in {max_draws} draws, "
-        f"{needed} requested; {exist} exist ({candidates.what}); ask for fewer or raise max_draws"
-    )
 
 
 def cell_list(cells: Sequence[Sequence[int]]) -> list[list[int]]:

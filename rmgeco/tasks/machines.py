@@ -25,7 +25,7 @@ entity cell makes every free cell a possible target.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import jax
 import numpy as np
@@ -35,9 +35,6 @@ from rmgeco.rm.machine import RewardMachine
 from rmgeco.tasks.labels import passenger_suffix, propositions
 from rmgeco.tasks.machine_builder import MachineBuilder, Stage, Task, make_stage
 from rmgeco.tasks.sectors import Sectors, SectorSize, make_sectors
-
-if TYPE_CHECKING:
-    from rmgeco.tasks.settings import TaskSetting
 
 
 def _numpy(params: EnvParams) -> EnvParams:
@@ -105,16 +102,14 @@ TASKS: dict[str, Callable[[Any, Sectors], Task]] = {
 }  # fmt: skip
 
 
-def build_machine(
-    setting: str | TaskSetting, params: EnvParams, sector_size: SectorSize
-) -> RewardMachine:
+def build_machine(setting: str, params: EnvParams, sector_size: SectorSize) -> RewardMachine:
     """The reward machine of one context (unbatched ``params``) at a sector size.
 
     Its alphabet is the setting's proposition list (`labels.propositions`); its state formulas
     put an episode's start in the taxi's start sector (or on the target). ``setting`` is a
-    name (``gn``, ``ap``, ``pd``, ``pdfc``) or a `TaskSetting`.
+    name: ``gn``, ``ap``, ``pd`` or ``pdfc``.
     """
-    name = setting if isinstance(setting, str) else setting.name
+    name = setting
     if name not in TASKS:
         raise ValueError(f"setting {name!r}; allowed: {', '.join(map(repr, TASKS))}")
     host: Any = _numpy(params)

@@ -13,7 +13,8 @@ from rmgeco.agents.config import DEFAULT
 from rmgeco.agents.dqn import Params
 from rmgeco.agents.evaluate import Evaluator
 from rmgeco.agents.runner import eval_table
-from rmgeco.agents.train_config import TrainConfig, context_arrays, make_setup
+from rmgeco.agents.setup import context_arrays, make_setup
+from rmgeco.agents.train_config import TrainConfig
 from rmgeco.tasks.contexts import get_context_space
 from rmgeco.tasks.optimum import optimal_return
 

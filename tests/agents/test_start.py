@@ -8,8 +8,9 @@ import numpy as np
 
 from rmgeco.agents.config import DEFAULT
 from rmgeco.agents.runner import Runner
+from rmgeco.agents.setup import make_setup
 from rmgeco.agents.start import StartFrom
-from rmgeco.agents.train_config import TrainConfig, make_setup
+from rmgeco.agents.train_config import TrainConfig
 from rmgeco.tasks.contexts import get_context_space
 
 

@@ -21,8 +21,9 @@ import pytest
 from rmgeco.agents import episodes, train
 from rmgeco.agents.config import DEFAULT
 from rmgeco.agents.runner import EarlyStopping, Runner
+from rmgeco.agents.setup import make_setup
 from rmgeco.agents.train import ChunkStats, Trainer, seed_keys
-from rmgeco.agents.train_config import TrainConfig, make_setup
+from rmgeco.agents.train_config import TrainConfig
 from rmgeco.rm.compiled import bank_step, make_bank
 from rmgeco.rm.shaping import shaped_machine
 from rmgeco.tasks.contexts import get_context_space
@@ -297,7 +298,8 @@ import dataclasses, jax, numpy as np
 from rmgeco.agents import checkpoint
 from rmgeco.agents.config import DEFAULT
 from rmgeco.agents.train import Trainer, seed_keys
-from rmgeco.agents.train_config import TrainConfig, make_setup
+from rmgeco.agents.train_config import TrainConfig
+from rmgeco.agents.setup import make_setup
 from rmgeco.tasks.contexts import get_context_space
 contexts = get_context_space("obstacles").sample("gn", 3, 1, seed=0, sector_size=1)
 config = TrainConfig(dqn=dataclasses.replace(DEFAULT, buffer_size=256), num_seeds={seeds},

@@ -1,0 +1,60 @@
+"""Your own JAX environment and reward machines, trained with AS+RS+GECO (docs/new-environment.md)."""
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+from flax import struct
+
+from rmgeco.agents.config import DEFAULT
+from rmgeco.agents.runner import train
+from rmgeco.agents.train_config import TrainConfig
+from rmgeco.core import Context, Domain, ReturnBounds, make_set
+from rmgeco.registry import register
+from rmgeco.rm.io import load
+
+
+class CorridorParams(struct.PyTreeNode):  # a context's params: where the landmarks are
+    a_cell: jax.Array
+    b_cell: jax.Array
+    max_steps: jax.Array
+
+
+@dataclass(frozen=True)
+class Corridor:  # cells 0..4, start at 2; actions 0 left, 1 right; the observation is the cell
+    num_actions: int = 2
+    def reset(self, key, params):
+        return jnp.full(1, 2, jnp.int32), (jnp.int32(2), jnp.int32(0))  # state: (cell, time)
+    def step(self, key, state, action, params):
+        cell, time = jnp.clip(state[0] + 2 * action - 1, 0, 4), state[1] + 1
+        return cell[None], (cell, time), jnp.float32(0), jnp.bool_(False), time >= params.max_steps, {}
+    def max_steps(self, params):
+        return params.max_steps
+
+
+@dataclass(frozen=True)
+class Landmarks:  # the Task: propositions, labels, contexts, success, return bounds
+    name: str = "landmarks"
+    env: Corridor = Corridor()
+    propositions: tuple[str, ...] = ("a", "b")  # the RM files' alphabet, sorted
+    reward_source: str = "rm"  # the reward machine pays; the corridor pays nothing
+    def labels(self, state, params):
+        return jnp.stack([state[0] == params.a_cell, state[0] == params.b_cell])
+    def context(self, description):  # {"order": "a_then_b"}: which machine; landmarks at 0, 4
+        machine = load(Path(__file__).with_name(f"{description['order']}.txt"))
+        return Context(CorridorParams(jnp.int32(0), jnp.int32(4), jnp.int32(20)), machine, dict(description))
+    def success(self, info, rm_reward, rm_done):
+        return rm_done & (rm_reward > 0)
+    def return_bounds(self, context):
+        return ReturnBounds(worst=0.0, optimal=1.0)
+
+
+def main(steps: int = 20_000, seeds: int = 2, geco: bool = True):
+    register(Domain("corridor", "two landmarks", {"landmarks": lambda options, res: Landmarks()}, {}))
+    orders = [{"order": "a_then_b"}, {"order": "b_then_a"}]  # the observation cannot tell them apart
+    contexts = make_set("given", "landmarks", 1, 0, {}, {}, orders, [])
+    dqn = dataclasses.replace(DEFAULT, train_interval=1, epsilon_decay_steps=steps // 2)
+    config = TrainConfig(dqn=dqn, abstract_state=True, reward_shaping=True, geco=geco, total_steps=steps,
+                         eval_interval=steps // 4, eval_episodes=1, num_seeds=seeds, progress=False)
+    return train(config, contexts)  # Results: eval_rows, train_rows, best params, timings

@@ -1,0 +1,1 @@
+"""Environment packages beyond Multi-Taxi, one subpackage each."""
