@@ -16,9 +16,7 @@ from rmgeco.rm.io import load
 
 
 class CorridorParams(struct.PyTreeNode):  # a context's params: where the landmarks are
-    a_cell: jax.Array
-    b_cell: jax.Array
-    max_steps: jax.Array
+    a_cell: jax.Array; b_cell: jax.Array; max_steps: jax.Array  # noqa: E702
 
 
 @dataclass(frozen=True)
@@ -50,11 +48,12 @@ class Landmarks:  # the Task: propositions, labels, contexts, success, return bo
         return ReturnBounds(worst=0.0, optimal=1.0)
 
 
-def main(steps: int = 20_000, seeds: int = 2, geco: bool = True):
+def main(steps: int = 8_000, seeds: int = 4):
     register(Domain("corridor", "two landmarks", {"landmarks": lambda options, res: Landmarks()}, {}))
-    orders = [{"order": "a_then_b"}, {"order": "b_then_a"}]  # the observation cannot tell them apart
-    contexts = make_set("given", "landmarks", 1, 0, {}, {}, orders, [])
+    source, target = [{"order": "a_then_b"}], [{"order": "b_then_a"}]  # the obs cannot tell them apart
+    contexts = make_set("given", "landmarks", 1, 0, {}, {}, source, target)
     dqn = dataclasses.replace(DEFAULT, train_interval=1, epsilon_decay_steps=steps // 2)
-    config = TrainConfig(dqn=dqn, abstract_state=True, reward_shaping=True, geco=geco, total_steps=steps,
-                         eval_interval=steps // 4, eval_episodes=1, num_seeds=seeds, progress=False)
-    return train(config, contexts)  # Results: eval_rows, train_rows, best params, timings
+    config = TrainConfig(dqn=dqn, abstract_state=True, abstract_state_kind="rm_state", reward_shaping=True,
+                         geco=True, total_steps=steps, eval_interval=steps // 4, eval_episodes=1,
+                         num_seeds=seeds, progress=False)  # AS (the RM state) + RS + GECO
+    return train(config, contexts)  # Results: eval_rows (source and target), best params, timings

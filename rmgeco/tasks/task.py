@@ -38,9 +38,16 @@ def _taxi0(tree: Any) -> Any:
 @dataclass(frozen=True)
 class SingleTaxi:
     """Multi-Taxi with one taxi as a single-agent environment: taxi 0's observation and
-    reward, a scalar action; state, params and ``info`` are Multi-Taxi's own."""
+    reward, a scalar action; state, params and ``info`` are Multi-Taxi's own. Anything
+    else (``config``, ``action_names``, ``observation_meanings``, ``render``) is the
+    Multi-Taxi env's."""
 
     taxi: MultiTaxi
+
+    def __getattr__(self, name: str) -> Any:
+        if name.startswith("__") or name == "taxi":  # copies and pickles ask before init
+            raise AttributeError(name)
+        return getattr(self.taxi, name)
 
     @property
     def num_actions(self) -> int:
