@@ -39,3 +39,22 @@ def test_contexts_sample_refuses_an_impossible_request(capsys, tmp_path):
     args = ["contexts", "sample", "--space", "fixed-entities", "--num-source", "20"]
     assert main([*args, "--out", str(tmp_path / "c.json")]) == 2
     assert "16" in capsys.readouterr().err
+
+
+def test_rm_show_prints_an_office_task_with_its_failure_terminal_and_optimum(capsys):
+    assert main(["rm", "show", "--env", "office", "--task", "t3"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("6 states, 13 edges; initial u0; terminal u4, fail")
+    assert "u3 -> u4  [g & !n]  reward 1" in out and "u0 -> fail  [n]  reward 0" in out
+    assert out.rstrip().endswith("t3: optimal 29 steps (return 1, discounted at 0.9: 0.0523)")
+    assert main(["rm", "show", "--env", "office", "--context-space", "tasks", "--index", "2"]) == 0
+    assert "optimal" in capsys.readouterr().out
+
+
+def test_rm_show_names_bad_environments_and_tasks(capsys):
+    assert main(["rm", "show", "--env", "gridworld"]) == 2
+    assert "unknown environment 'gridworld'; allowed: taxi, office" in capsys.readouterr().err
+    assert main(["rm", "show", "--env", "office", "--setting", "gn"]) == 2
+    assert "office has no task 'gn'; allowed: office" in capsys.readouterr().err
+    assert main(["rm", "show", "--task", "t1"]) == 2  # a Multi-Taxi setting has no 'task'
+    assert "gn: unknown option(s) 'task'" in capsys.readouterr().err

@@ -2,8 +2,9 @@
 
 A :class:`ContextSpace` says what varies between Multi-Taxi contexts (the walls, or the
 passengers' pinned cells) and whether the observation shows it; ``space.sample`` draws a
-:class:`rmgeco.core.contexts.ContextSet` of a Multi-Taxi task. The paper does not define its spaces precisely; ours follow its
-experiment code where it has any, and ``docs/contexts.md`` says where we chose.
+:class:`rmgeco.core.contexts.ContextSet` of a Multi-Taxi task. The paper does not define its
+spaces precisely; ours follow its experiment code where it has any, and ``docs/contexts.md``
+says where we chose.
 """
 
 from __future__ import annotations
@@ -87,6 +88,9 @@ class ContextSpace:
         and the sources of a smaller request are a prefix of a larger request's. ``setting``
         is a name or a registered `TaskSetting` (a saved set refers to it by name).
         """
+        if isinstance(setting, str) and setting not in SETTINGS:
+            raise ValueError(f"{self.name}: draws Multi-Taxi contexts; setting {setting!r}, "
+                             f"allowed: {', '.join(SETTINGS)}")  # fmt: skip
         setting = get_setting(setting).name
         if num_source < 1 or num_target < 0:
             raise ValueError(f"num_source={num_source}, num_target={num_target}: need >= 1, >= 0")

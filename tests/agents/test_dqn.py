@@ -77,7 +77,7 @@ def test_default_preset_differs_from_paper_only_where_documented():
 
 def test_preset_lookup_and_error_names_allowed():
     assert config.preset("paper") is PAPER and config.preset("default") is DEFAULT
-    with pytest.raises(ValueError, match="allowed: default, paper"):
+    with pytest.raises(ValueError, match="allowed: default, office, paper"):
         config.preset("fast")
 
 
