@@ -134,3 +134,14 @@ def test_the_other_settings_presets_set_up(name: str) -> None:
     assert contexts.setting == name.split("-")[1] and len(contexts.source) == 5
     _, source, sets = make_setup(config.train_config("AS+RS+GECO", "source"), contexts)
     assert source.graphs is not None and set(sets) == {"source", "target"}
+
+
+def test_a_field_added_later_keeps_the_identity_of_studies_stored_before_it():
+    from rmgeco.experiments.store import config_hash
+
+    # The hash `rmgeco reproduce smoke` stored before `abstract_state_kind` existed.
+    before = "212a2ed10a6874295cb4c8e683696cc19350951772777ec6cfa2e4d9c972510c"
+    assert config_hash(SMOKE.to_dict()) == before
+    office = get_preset("office-tasks")
+    assert office.to_dict()["abstract_state_kind"] == "rm_state"
+    assert office.train_config("AS+RS", "source").abstract_state_kind == "rm_state"

@@ -14,11 +14,14 @@ from typing import Any, Literal
 
 from rmgeco.agents.config import preset
 from rmgeco.agents.mods import mod_fields, variant_name
-from rmgeco.agents.train_config import TrainConfig
+from rmgeco.agents.train_config import AbstractStateKind, TrainConfig
 from rmgeco.core.task import parse_resolution
 from rmgeco.registry import domain_of, get_context_space
 
 TransferFrom = Literal["best", "final"]
+ADDED_AT_DEFAULT = {"abstract_state_kind": "labels"}
+"""Fields added after studies were stored: left out of ``to_dict`` at their default, so that
+a study stored before them keeps its identity (its config hash) and resumes."""
 
 
 def sector_label(size: str) -> str:
@@ -64,6 +67,9 @@ class ExperimentConfig:
     preset: str = "default"
     """DQN hyperparameters: 'default' (learns), 'paper' (the original's exactly) or 'office'
     (default with the Office protocol's gamma 0.9)."""
+    abstract_state_kind: AbstractStateKind = "labels"
+    """AS vector: 'labels' (the current propositions, as the original) or 'rm_state' (the
+    one-hot RM state: Office, where the labels do not tell the RM state)."""
     gnn_readout: Literal["current", "mean", "both"] = "current"
     """GECO readout (fig8 compares 'current' and 'mean')."""
     transfer_from: TransferFrom = "best"
@@ -126,9 +132,14 @@ class ExperimentConfig:
             dqn=dqn, num_seeds=self.seeds, seed=self.seed, total_steps=steps,
             eval_interval=self.eval_interval, eval_episodes=self.eval_episodes,
             gnn_readout=readout or self.gnn_readout,  # type: ignore[arg-type]
+            abstract_state_kind=self.abstract_state_kind,
         )  # fmt: skip
         return dataclasses.replace(base, **mod_fields(mods))
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-able (what the results store hashes)."""
-        return dataclasses.asdict(self)
+        """JSON-able (what the results store hashes); see :data:`ADDED_AT_DEFAULT`."""
+        data = dataclasses.asdict(self)
+        for name, default in ADDED_AT_DEFAULT.items():
+            if data[name] == default:
+                del data[name]
+        return data

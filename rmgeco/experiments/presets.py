@@ -63,6 +63,7 @@ PRESETS: dict[str, ExperimentConfig] = {
             eval_interval=5_000,
             eval_episodes=1,  # deterministic env and start: every greedy episode is the same
             preset="office",
+            abstract_state_kind="rm_state",  # the labels do not tell the RM state here
         )
         for space, sizes in (("tasks", (1, 3)), ("objects", (1, 5, 10)))
     },
