@@ -15,7 +15,7 @@ from pathlib import Path
 from rmgeco.agents.config import preset
 from rmgeco.agents.mods import mod_fields, variant_name
 from rmgeco.agents.runner import Results, train
-from rmgeco.agents.train_config import TrainConfig
+from rmgeco.agents.train_config import AbstractStateKind, TrainConfig
 from rmgeco.core.contexts import ContextSet
 from rmgeco.core.task import parse_resolution
 from rmgeco.registry import get_context_space
@@ -56,6 +56,8 @@ class TrainCommand:
     """Greedy episodes per context at each evaluation."""
     gnn_readout: str = "current"
     """GECO readout: current, mean or both."""
+    abstract_state_kind: AbstractStateKind = "labels"
+    """AS vector: 'labels' (the current propositions) or 'rm_state' (the one-hot RM state)."""
     early_stopping_patience: int | None = None
     """Stop a seed after this many evaluations without improvement (original: 10)."""
     out: Path = Path("runs/train")
@@ -71,6 +73,7 @@ class TrainCommand:
             dqn=preset(self.preset), num_seeds=self.seeds, seed=self.seed,
             total_steps=self.steps, eval_interval=self.eval_interval,
             eval_episodes=self.eval_episodes, gnn_readout=self.gnn_readout,  # type: ignore[arg-type]
+            abstract_state_kind=self.abstract_state_kind,
             early_stopping_patience=self.early_stopping_patience,
             checkpoint_dir=str(self.out / "checkpoint"), checkpoint_interval=self.eval_interval,
             resume=self.resume, progress=self.progress,
