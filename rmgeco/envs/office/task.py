@@ -30,8 +30,8 @@ from rmgeco.core.task import Resolution, ReturnBounds
 from rmgeco.envs.office.env import NO_OBJECT, Office, OfficeParams, office_params
 from rmgeco.envs.office.grid import NEXT_CELL, PROPOSITIONS, START
 from rmgeco.rm.falloff import with_failure_terminal
-from rmgeco.rm.machine import RewardMachine
 from rmgeco.rm.io import read_text
+from rmgeco.rm.machine import RewardMachine
 
 TASKS = ("t1", "t2", "t3", "t4")
 """t1 coffee to the office, t2 mail to the office, t3 both (either order), t4 patrol a-d."""
