@@ -3,10 +3,10 @@
 Per seed and context set, ``episodes`` episodes of every context run together (``vmap`` over
 contexts x episodes) in one ``lax.while_loop`` that stops when all have ended, bounded by the
 env's ``max_steps``. Each reports the task's unshaped return (the env's or the RM's, as the
-task says), whether the task's objective was met (``Task.success``) and its length. An episode ends as in training: env
-termination, truncation, or a terminal RM state. The GNN runs once per evaluation over the
-set's RM bank (deterministic), and random start states come from a key that is the same
-at every evaluation (common random numbers: curves move with the policy, not the starts).
+task says), whether the task's objective was met (``Task.success``) and its length. An
+episode ends as in training: env termination, truncation, or a terminal RM state. The GNN
+runs once per evaluation over the set's RM bank (deterministic), and random start states
+come from a key that is the same at every evaluation (common random numbers: curves move with the policy, not the starts).
 """
 
 from __future__ import annotations

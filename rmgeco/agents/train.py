@@ -37,7 +37,7 @@ from rmgeco.agents.episodes import (
     start_episodes,
     take,
     task_reward_of,
-)  # fmt: skip
+)
 from rmgeco.agents.seeds import pad_seeds, run_seeds, seed_keys, seed_parallel
 from rmgeco.agents.setup import ContextArrays, Setup, agent_inputs, encode_bank
 from rmgeco.agents.train_config import TrainConfig
