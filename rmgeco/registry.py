@@ -28,7 +28,9 @@ _REGISTERED: dict[str, Domain] = {}
 
 @functools.cache
 def _shipped() -> dict[str, Domain]:
-    return {name: importlib.import_module(module).DOMAIN for name, module in DOMAINS.items()}
+    found = {name: importlib.import_module(module).DOMAIN for name, module in DOMAINS.items()}
+    _check_unique(found)  # the shipped domains too, not only those registered later
+    return found
 
 
 def _check_unique(found: Mapping[str, Domain]) -> None:
