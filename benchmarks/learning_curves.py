@@ -201,7 +201,7 @@ def main(argv: list[str] | None = None) -> None:
         curves = {}
         for variant in variants:
             config = TrainConfig(
-                dqn=variant.dqn, abstract_state=variant.as_rs, reward_shaping=variant.as_rs,
+                algo=variant.dqn, abstract_state=variant.as_rs, reward_shaping=variant.as_rs,
                 num_seeds=args.seeds, total_steps=args.steps, eval_interval=EVAL_INTERVAL,
                 eval_episodes=EVAL_EPISODES, progress=False,
             )  # fmt: skip

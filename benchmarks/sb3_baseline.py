@@ -74,7 +74,7 @@ def paper_config() -> TrainConfig:
     """AS + RS + GECO with the paper's DQN values and the paper's graph features
     (node: the state's propositions; edge: the shaped RM reward)."""
     return TrainConfig(
-        dqn=PAPER, abstract_state=True, abstract_state_kind="labels", reward_shaping=True,
+        algo=PAPER, abstract_state=True, abstract_state_kind="labels", reward_shaping=True,
         geco=True, gnn_features="paper", gnn_hidden=HIDDEN, gnn_depth=3, gnn_dropout=0.5,
         gnn_backend="segment",  # PyG reads edge lists
     )  # fmt: skip

@@ -62,7 +62,7 @@ def test_presets_match_the_paper_figures() -> None:
     assert small.seeds == 4 and small.source_sizes == (1, 10)
     assert small.sector_sizes == ("whole", "1") and small.source_steps <= 20_000
     transfer = dataclasses.replace(fig3, restart_epsilon=False).train_config("AS+RS", "transfer")
-    assert transfer.dqn.epsilon_start == transfer.dqn.epsilon_end
+    assert transfer.algo.epsilon_start == transfer.algo.epsilon_end
 
 
 def test_a_folder_of_another_study_is_refused(

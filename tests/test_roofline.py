@@ -25,7 +25,7 @@ def contexts():
 
 
 def _setup(contexts, **mods):
-    config = TrainConfig(dqn=PAPER, progress=False, **mods)
+    config = TrainConfig(algo=PAPER, progress=False, **mods)
     setup, source, _ = make_setup(config, contexts, ("source",))
     return setup, source
 

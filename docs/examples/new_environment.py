@@ -53,7 +53,7 @@ def main(steps: int = 8_000, seeds: int = 4):
     source, target = [{"order": "a_then_b"}], [{"order": "b_then_a"}]  # the obs cannot tell them apart
     contexts = make_set("given", "landmarks", 1, 0, {}, {}, source, target)
     dqn = dataclasses.replace(DEFAULT, train_interval=1, epsilon_decay_steps=steps // 2)
-    config = TrainConfig(dqn=dqn, abstract_state=True, abstract_state_kind="rm_state", reward_shaping=True,
+    config = TrainConfig(algo=dqn, abstract_state=True, abstract_state_kind="rm_state", reward_shaping=True,
                          geco=True, total_steps=steps, eval_interval=steps // 4, eval_episodes=1,
                          num_seeds=seeds, progress=False)  # AS (the RM state) + RS + GECO
     return train(config, contexts)  # Results: eval_rows (source and target), best params, timings

@@ -109,3 +109,28 @@ def sample(buffer: ReplayBuffer, key: jax.Array, batch_size: int) -> Any:
     """
     batch = fbx.sample(_to_flashbax(buffer), key, batch_size, sequence_length=1, period=1)
     return jax.tree.map(lambda leaf: leaf[:, 0], batch.experience)
+
+
+def add_valid(buffer: ReplayBuffer, transitions: Any, valid: jax.Array) -> ReplayBuffer:
+    """Write the rows of ``transitions`` (leading axis K <= capacity) where ``valid``, in
+    order, after the last write; the buffer advances by their count.
+
+    The K slots after the write index are all written (a fixed-shape scatter): the valid
+    rows first, then copies of the first valid row, which the next writes overwrite (until
+    then they may be sampled once the buffer is full: duplicates of real experience, never
+    invalid rows). ``valid`` must hold somewhere."""
+    count = valid.shape[0]
+    order = jnp.argsort(~valid, stable=True)  # valid rows first, in their order
+    taken = jnp.sum(valid).astype(jnp.int32)
+    rows = jnp.where(jnp.arange(count) < taken, order, order[0])
+    slots = (buffer.index + jnp.arange(count)) % buffer.capacity
+    storage = jax.tree.map(
+        lambda store, leaf: store.at[slots].set(jnp.asarray(leaf, store.dtype)[rows]),
+        buffer.storage,
+        transitions,
+    )
+    return ReplayBuffer(
+        storage=storage,
+        index=(buffer.index + taken) % buffer.capacity,
+        size=jnp.minimum(buffer.size + taken, buffer.capacity).astype(jnp.int32),
+    )

@@ -1,4 +1,6 @@
-"""DQN hyperparameters and the two presets, ``paper`` and ``default``.
+"""Algorithm hyperparameters: DQN's (with the presets ``paper``, ``default``, ``office``),
+tabular Q-learning's and PQN's. Each is a frozen dataclass whose ``name`` class variable is
+its key in :data:`rmgeco.agents.algorithms.ALGORITHMS`.
 
 ``PAPER`` holds the original experiment code's values exactly (Stable-Baselines3 1.6 DQN, as
 listed in ``reference/original-facts.md``). ``DEFAULT`` is the preset meant to learn. It
@@ -25,7 +27,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from typing import Literal
+from typing import ClassVar, Literal
 
 EncoderKind = Literal["mlp", "cnn", "mixed"]
 LossKind = Literal["huber", "l2"]
@@ -34,6 +36,8 @@ LossKind = Literal["huber", "l2"]
 @dataclass(frozen=True)
 class DQNConfig:
     """Hyperparameters of the DQN agent and its Q-network (static: hashable, jit-safe)."""
+
+    name: ClassVar[str] = "dqn"
 
     learning_rate: float = 5e-4
     """Adam step size."""
@@ -64,11 +68,10 @@ class DQNConfig:
     dueling: bool = False
     """Dueling head: Q = V + A - mean(A)."""
     reward_scale: float = 0.01
-    """Rewards are multiplied by this for learning only (evaluation reports raw returns)."""
+    """The env's rewards are multiplied by this for learning only (evaluation reports raw
+    returns); with RS, ``TrainConfig.rm_reward_scale`` scales the RM's rewards instead."""
     bootstrap_on_truncation: bool = True
     """Bootstrap the TD target through truncation (timeouts); False treats them as terminal."""
-    freeze_embedding: bool = False
-    """GECO-frozen: keep the context-embedding (GNN) parameters fixed; train only the Q-net."""
     obs_hidden: tuple[int, ...] = (32, 32, 32)
     """Layer widths of the observation encoder's MLP (the last is the feature size)."""
     q_hidden: tuple[int, ...] = (64, 64)
@@ -76,6 +79,84 @@ class DQNConfig:
     encoder: EncoderKind = "mlp"
     """Observation encoder: 'mlp' (symbolic), 'cnn' (uint8 images) or 'mixed' (both)."""
 
+
+@dataclass(frozen=True)
+class QLearningConfig:
+    """Tabular Q-learning (the reward-machine literature's baseline): a table over the
+    discrete observation x context (task) x RM state, learnt one transition at a time."""
+
+    name: ClassVar[str] = "qlearning"
+    learning_rate: float = 0.1
+    """Step size alpha of the update Q <- Q + alpha (target - Q)."""
+    gamma: float = 0.9
+    """Discount factor of the TD target."""
+    epsilon: float = 0.1
+    """Exploration rate (epsilon-greedy, constant)."""
+    q_init: float = 2.0
+    """Initial value of every table entry (optimistic: above any return of the tasks)."""
+    reward_scale: float = 1.0
+    """The env's rewards are multiplied by this for learning only (evaluation reports raw
+    returns); with RS, ``TrainConfig.rm_reward_scale`` scales the RM's rewards instead."""
+    bootstrap_on_truncation: bool = True
+    """Bootstrap the TD target through truncation (timeouts); False treats them as terminal."""
+
+
+@dataclass(frozen=True)
+class PQNConfig:
+    """PQN (Gallici et al. 2024): many envs per seed, no replay buffer, no target network,
+    LayerNorm in the Q-network, Q(lambda) returns over each rollout, several epochs of
+    minibatches per rollout."""
+
+    name: ClassVar[str] = "pqn"
+    learning_rate: float = 5e-4
+    """Adam step size."""
+    num_envs: int = 16
+    """Environments per seed, stepped side by side."""
+    rollout_length: int = 8
+    """Steps of every env between updates (the rollout holds num_envs x rollout_length)."""
+    num_epochs: int = 2
+    """Passes over each rollout."""
+    num_minibatches: int = 4
+    """Minibatches per epoch (they divide the rollout)."""
+    gamma: float = 0.99
+    """Discount factor."""
+    lambda_: float = 0.65
+    """Lambda of the Q(lambda) returns (0: one-step targets, 1: Monte Carlo)."""
+    epsilon_start: float = 1.0
+    """Exploration rate at step 0 (epsilon-greedy)."""
+    epsilon_end: float = 0.05
+    """Exploration rate after the decay."""
+    epsilon_decay_steps: int = 50_000
+    """Environment steps of the seed (all its envs) over which epsilon falls linearly."""
+    max_grad_norm: float = 10.0
+    """Gradients are clipped to this global norm before Adam."""
+    reward_scale: float = 0.01
+    """The env's rewards are multiplied by this for learning only (evaluation reports raw
+    returns); with RS, ``TrainConfig.rm_reward_scale`` scales the RM's rewards instead."""
+    bootstrap_on_truncation: bool = True
+    """Bootstrap through truncation (timeouts); False treats them as terminal."""
+    obs_hidden: tuple[int, ...] = (32, 32, 32)
+    """Layer widths of the observation encoder's MLP."""
+    q_hidden: tuple[int, ...] = (64, 64)
+    """Hidden layer widths of the Q head."""
+    layer_norm: bool = True
+    """LayerNorm after every hidden layer (PQN's stabiliser in place of a target network)."""
+
+    def __post_init__(self) -> None:
+        for name in ("num_envs", "rollout_length", "num_epochs", "num_minibatches"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"pqn {name}={getattr(self, name)}: must be at least 1")
+        if (self.num_envs * self.rollout_length) % self.num_minibatches:
+            raise ValueError(
+                f"pqn num_minibatches={self.num_minibatches} must divide the rollout's "
+                f"num_envs x rollout_length = {self.num_envs * self.rollout_length} samples"
+            )
+        if not 0.0 <= self.lambda_ <= 1.0:
+            raise ValueError(f"pqn lambda_={self.lambda_}: must be in [0, 1]")
+
+
+AlgoConfig = DQNConfig | QLearningConfig | PQNConfig
+"""The shipped algorithms' configs (``TrainConfig.algo``)."""
 
 DEFAULT = DQNConfig()
 PAPER = dataclasses.replace(

@@ -13,7 +13,7 @@ builds them from a sampled batch: it runs the GNN once over the RM bank with
 ``embed_params`` and gathers rows by (rm id, RM state) stored in ``batch.extras``. Because
 ``embed`` sits inside the differentiated tree, one ``jax.grad`` trains the GNN with the Q-net
 (GECO); the target network holds its own copy of both, as SB3's target holds a copy of its
-features extractor. With ``config.freeze_embedding`` (GECO-frozen) the embedding parameters
+features extractor. With ``freeze_embedding`` (GECO-frozen) the embedding parameters
 are wrapped in ``stop_gradient`` (no GNN backward pass is computed) and given
 ``optax.set_to_zero`` updates through ``optax.multi_transform``, so they never change and do
 not count towards the clipped gradient norm. Without an ``inputs_fn`` the batch's
@@ -48,11 +48,14 @@ from rmgeco.nn.networks import QNetwork, make_encoder
 
 
 class Inputs(struct.PyTreeNode):
-    """What the Q-network reads: observation, [abstract state (AS)], [embedding (GECO)]."""
+    """What the Q-network reads: observation, [abstract state (AS)], [embedding (GECO)];
+    and the RM id and state as integers (for tables; a Q-network ignores them)."""
 
     obs: Any
     abstract_state: jax.Array | None = None
     embedding: jax.Array | None = None
+    rm_id: jax.Array | None = None
+    rm_state: jax.Array | None = None
 
 
 class Params(struct.PyTreeNode):
@@ -93,12 +96,13 @@ def _embedding_labels(params: Params) -> Params:
     )
 
 
-def optimizer(config: DQNConfig) -> optax.GradientTransformation:
-    """Gradient clipping to ``max_grad_norm`` then Adam; embedding frozen if configured."""
+def optimizer(config: DQNConfig, freeze_embedding: bool = False) -> optax.GradientTransformation:
+    """Gradient clipping to ``max_grad_norm`` then Adam; the embedding's parameters get no
+    updates with ``freeze_embedding``."""
     train = optax.chain(
         optax.clip_by_global_norm(config.max_grad_norm), optax.adam(config.learning_rate)
     )
-    if not config.freeze_embedding:
+    if not freeze_embedding:
         return train
     transforms = {"train": train, "frozen": optax.set_to_zero()}
     return optax.multi_transform(transforms, _embedding_labels)  # type: ignore[arg-type]
@@ -110,13 +114,14 @@ def init(
     config: DQNConfig,
     example_inputs: Inputs,
     embed_params: Any = None,
+    freeze_embedding: bool = False,
 ) -> DQNState:
     """Fresh agent: Q-network initialised on ``example_inputs``; target = online copy."""
     params = Params(q=network.init(key, *_as_args(example_inputs)), embed=embed_params)
     return DQNState(
         params=params,
         target_params=params,
-        opt_state=optimizer(config).init(params),
+        opt_state=optimizer(config, freeze_embedding).init(params),
         updates=jnp.int32(0),
     )
 
@@ -163,13 +168,14 @@ def target_period(config: DQNConfig) -> int:
 
 
 def reward_and_discount(batch: Transition, config: DQNConfig) -> tuple[jax.Array, jax.Array]:
-    """Scaled rewards and TD discounts ``[B]`` of a batch.
+    """Rewards and TD discounts ``[B]`` of a batch (the loop stores rewards already
+    multiplied by the learning scale: ``TrainConfig.learning_reward_scale``).
 
     A terminated transition never bootstraps; a truncated one (timeout) does when
     ``bootstrap_on_truncation`` (Gymnasium semantics), and is treated as terminal otherwise
     (what the original did, its environment reporting timeouts as termination).
     """
-    reward = batch.reward.astype(jnp.float32) * config.reward_scale
+    reward = batch.reward.astype(jnp.float32)
     stop = batch.terminated.astype(bool)
     if not config.bootstrap_on_truncation:
         stop = stop | batch.truncated.astype(bool)
@@ -192,10 +198,11 @@ def td_errors(
     network: nn.Module,
     config: DQNConfig,
     inputs_fn: InputsFn | None = None,
+    freeze_embedding: bool = False,
 ) -> tuple[jax.Array, jax.Array]:
     """TD errors ``[B]`` (target - Q(s, a)) and the online Q-values ``[B, A]`` at s."""
     inputs_fn = inputs_fn or _default_inputs
-    embed = jax.lax.stop_gradient(params.embed) if config.freeze_embedding else params.embed
+    embed = jax.lax.stop_gradient(params.embed) if freeze_embedding else params.embed
     inputs, next_inputs = inputs_fn(embed, batch)
     _, target_next_inputs = inputs_fn(target_params.embed, batch)
     q_tm1 = q_values(network, params.q, inputs)
@@ -218,9 +225,11 @@ def loss(
     network: nn.Module,
     config: DQNConfig,
     inputs_fn: InputsFn | None = None,
+    freeze_embedding: bool = False,
 ) -> tuple[jax.Array, dict[str, jax.Array]]:
     """Mean TD loss of a batch (Huber with delta 1, or half squared error) and diagnostics."""
-    td, q_tm1 = td_errors(params, target_params, batch, network, config, inputs_fn)
+    td, q_tm1 = td_errors(params, target_params, batch, network, config, inputs_fn,
+                          freeze_embedding)  # fmt: skip
     per_sample = rlax.huber_loss(td, 1.0) if config.loss == "huber" else rlax.l2_loss(td)
     return per_sample.mean(), {"q_mean": q_tm1.mean(), "td_abs_mean": jnp.abs(td).mean()}
 
@@ -231,13 +240,15 @@ def update(
     network: nn.Module,
     config: DQNConfig,
     inputs_fn: InputsFn | None = None,
+    freeze_embedding: bool = False,
 ) -> tuple[DQNState, dict[str, jax.Array]]:
     """One gradient step on ``batch``; the target is copied every ``target_period`` steps."""
     grad_fn = jax.value_and_grad(loss, has_aux=True)
     (value, aux), grads = grad_fn(
-        state.params, state.target_params, batch, network, config, inputs_fn
+        state.params, state.target_params, batch, network, config, inputs_fn, freeze_embedding
     )
-    changes, opt_state = optimizer(config).update(grads, state.opt_state, state.params)
+    transform = optimizer(config, freeze_embedding)
+    changes, opt_state = transform.update(grads, state.opt_state, state.params)
     params = optax.apply_updates(state.params, changes)
     updates = state.updates + 1
     target_params = optax.periodic_update(

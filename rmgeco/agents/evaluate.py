@@ -60,7 +60,7 @@ def _start(setup: Setup, contexts: ContextArrays, context: jax.Array, key: jax.A
 def _greedy(setup: Setup, params: dqn.Params) -> Policy:
     def policy(inputs: dqn.Inputs, env_state: Any, context: jax.Array) -> jax.Array:
         del env_state, context
-        return jnp.argmax(dqn.q_values(setup.network, params.q, inputs), -1).astype(jnp.int32)
+        return setup.algorithm.greedy(setup.network, params, inputs)
 
     return policy
 
@@ -136,7 +136,9 @@ def concatenate(sets: Mapping[str, ContextArrays]) -> tuple[ContextArrays, dict[
     """The sets' contexts laid end to end in one set (they are padded alike), and where each
     set's contexts are: one evaluation program serves them all (compiled once, not per set)."""
     names = sorted(sets)
-    merged = jax.tree.map(lambda *leaves: jnp.concatenate(leaves), *(sets[n] for n in names))
+    # Sibling tables index their own set's contexts (CRM, training only): not merged.
+    parts = [sets[n].replace(siblings=None) for n in names]
+    merged = jax.tree.map(lambda *leaves: jnp.concatenate(leaves), *parts)
     offsets = np.cumsum([0] + [sets[n].num_contexts for n in names])
     return merged, {
         n: slice(int(a), int(b)) for n, a, b in zip(names, offsets, offsets[1:], strict=False)

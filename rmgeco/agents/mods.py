@@ -1,9 +1,11 @@
-"""The paper's modifications by name (AS, RS, GECO, GECOUPT) and the TrainConfig fields they set.
+"""The paper's modifications by name (AS, RS, GECO, GECOUPT), CRM, and the TrainConfig fields
+they set.
 
 ``AS``: the abstract state appended to the observation; ``RS``: learning from the shaped RM
 reward; ``GECO``: the GNN embedding of the RM appended, trained with the Q-network;
-``GECOUPT``: GECO with the GNN kept fixed (the paper's name for its pretrained variant). A
-variant's name is its modifications joined by ``+`` in this order, or ``plain``.
+``GECOUPT``: GECO with the GNN kept fixed (the paper's name for its pretrained variant);
+``CRM``: counterfactual experiences of every RM state (``rmgeco.agents.counterfactual``).
+A variant's name is its modifications joined by ``+`` in this order, or ``plain``.
 """
 
 from __future__ import annotations
@@ -11,12 +13,13 @@ from __future__ import annotations
 from collections.abc import Iterable
 from typing import Any
 
-MODS = ("AS", "RS", "GECO", "GECOUPT")
+MODS = ("AS", "RS", "GECO", "GECOUPT", "CRM")
 _FIELDS: dict[str, dict[str, bool]] = {
     "AS": {"abstract_state": True},
     "RS": {"reward_shaping": True},
     "GECO": {"geco": True},
     "GECOUPT": {"geco": True, "geco_frozen": True},
+    "CRM": {"counterfactual": True},
 }
 
 

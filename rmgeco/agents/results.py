@@ -14,7 +14,7 @@ from typing import Any
 import jax
 import numpy as np
 
-from rmgeco.agents import dqn
+from rmgeco.agents.dqn import Params
 from rmgeco.agents.train import ChunkStats, TrainState
 from rmgeco.agents.train_config import TrainConfig
 from rmgeco.atomic import write_text_atomic
@@ -63,7 +63,7 @@ class Results:
     """One row per (chunk end step, seed): training episodes and update diagnostics."""
     state: TrainState
     """The final train state (with any padding seeds: see ``train.run_seeds``)."""
-    best_params: dqn.Params
+    best_params: Params
     """Each seed's parameters at its best mean source return (seed-batched)."""
     early: EarlyStopping
     timings: dict[str, float] = field(default_factory=dict)
@@ -94,9 +94,10 @@ def _csv(rows: list[dict[str, Any]]) -> str:
     return text.getvalue()
 
 
-def train_table(step: int, stats: ChunkStats, config: TrainConfig) -> list[dict[str, Any]]:
+def train_table(step: int, stats: ChunkStats, epsilon: float) -> list[dict[str, Any]]:
     """Rows of one chunk's training metrics, per seed (None where nothing was counted, e.g.
-    the return of a chunk in which no episode ended: JSON and CSV have no NaN)."""
+    the return of a chunk in which no episode ended: JSON and CSV have no NaN);
+    ``epsilon``: the exploration rate at ``step``."""
     host = jax.tree.map(lambda x: np.asarray(x, np.float64), stats)
     per_episode = lambda total: total / np.where(host.episodes > 0, host.episodes, np.nan)  # noqa: E731
     per_update = lambda total: total / np.where(host.updates > 0, host.updates, np.nan)  # noqa: E731
@@ -107,7 +108,6 @@ def train_table(step: int, stats: ChunkStats, config: TrainConfig) -> list[dict[
         "q_mean": per_update(host.q_sum), "td_abs": per_update(host.td_abs_sum),
         "grad_norm": per_update(host.grad_norm_sum),
     }  # fmt: skip
-    epsilon = float(dqn.epsilon(config.agent, step))
     return [
         {"step": step, "seed": seed, **{k: _number(v[seed]) for k, v in columns.items()},
          "epsilon": epsilon}

@@ -131,7 +131,7 @@ class Runner:
         state = self.trainer.init(keys, embed_params)
         if start is not None:
             state = start.apply(state, self.trainer)
-        best = jax.tree.map(jnp.copy, state.agent.params)
+        best = jax.tree.map(jnp.copy, self.setup.algorithm.params(state.agent))
         run = _Run(state, best, EarlyStopping.start(len(keys)), [], [])
         folder = Path(config.checkpoint_dir) if config.checkpoint_dir else None
         if folder is not None and config.resume and (folder / checkpoint.CHECKPOINT).exists():
@@ -167,11 +167,12 @@ class _Loop:
     def evaluate(self, step: int) -> str:
         """Evaluate every seed, record the rows, best params and early stopping."""
         began, run = time.perf_counter(), self.run
-        results = self.runner.evaluator(run.state.agent.params, self.eval_keys)
+        params = self.runner.setup.algorithm.params(run.state.agent)
+        results = self.runner.evaluator(params, self.eval_keys)
         run.eval_rows += eval_table(step, results)
         returns = _mean_source_return(results)
         improved = run.early.update(self.config, step, returns)
-        run.best = _keep_best(run.best, run.state.agent.params, jnp.asarray(improved))
+        run.best = _keep_best(run.best, params, jnp.asarray(improved))
         self.timings["eval_seconds"] += time.perf_counter() - began
         success = float(np.asarray(results["source"].success).mean())
         return f"source return {returns.mean():.1f} success {success:.2f}"
@@ -187,7 +188,8 @@ class _Loop:
         if not first:  # the first chunk of a process includes compiling it
             self.timings["steps"] += config.eval_interval * config.num_seeds
             self.timings["steady_seconds"] += seconds
-        run.train_rows += train_table(step, stats, config)
+        epsilon = float(self.runner.setup.algorithm.epsilon(step))
+        run.train_rows += train_table(step, stats, epsilon)
         self.rate = config.eval_interval * config.num_seeds / seconds
         return step
 

@@ -22,6 +22,9 @@ import numpy as np
 from flax import struct
 
 from rmgeco.agents import dqn
+from rmgeco.agents.algorithm import Algorithm, NetworkSpec
+from rmgeco.agents.algorithms import make_algorithm
+from rmgeco.agents.counterfactual import siblings
 from rmgeco.agents.train_config import TrainConfig
 from rmgeco.core.checks import check_contexts
 from rmgeco.core.contexts import ContextSet
@@ -50,6 +53,9 @@ class ContextArrays(struct.PyTreeNode):
     graphs: RMGraph | DenseGraph | None
     """The machines' graphs stacked (``[C, N = U, ...]``) for the GNN (a DenseGraph for the
     dense backend); None without GECO."""
+    siblings: jax.Array | None = None
+    """int32[C, M]: the contexts sharing each context's env params (CRM's tasks of one
+    world, :func:`rmgeco.agents.counterfactual.siblings`); None without CRM."""
 
     @property
     def num_contexts(self) -> int:
@@ -58,10 +64,11 @@ class ContextArrays(struct.PyTreeNode):
 
 @dataclass(frozen=True, eq=False)
 class Setup:
-    """The static parts of a run: config, task (env, labels, success) and networks."""
+    """The static parts of a run: config, task (env, labels, success), algorithm, networks."""
 
     config: TrainConfig
     task: Task
+    algorithm: Algorithm
     network: nn.Module
     encoder: RMEncoder | None
     num_rm_states: int
@@ -116,6 +123,7 @@ def context_arrays(config: TrainConfig, sets: Mapping[str, MachineSet]) -> dict[
             rm=make_bank(ms, states, edges, terms).compiled,
             potentials=jnp.asarray(phi),
             graphs=jax.tree.map(jnp.asarray, bank) if config.geco else None,
+            siblings=jnp.asarray(siblings(params, len(ms))) if config.counterfactual else None,
         )
     return out
 
@@ -141,13 +149,18 @@ def make_setup(
     task = contexts.task
     check_contexts(task, [*contexts.source, *contexts.target])
     arrays = context_arrays(config, sets)
-    setup = Setup(
-        config=config,
-        task=task,
-        network=dqn.make_network(config.agent, task.env.num_actions),
-        encoder=make_encoder(config),
-        num_rm_states=int(arrays["source"].potentials.shape[1]),
+    algorithm = make_algorithm(config.algo, config.geco_frozen)
+    num_rm_states = int(arrays["source"].potentials.shape[1])
+    spec = NetworkSpec(
+        num_actions=task.env.num_actions,
+        num_contexts=sum(a.num_contexts for a in arrays.values()),
+        num_rm_states=num_rm_states,
+        observation_sizes=getattr(task.env, "observation_sizes", None),
     )
+    setup = Setup(
+        config=config, task=task, algorithm=algorithm, network=algorithm.make_network(spec),
+        encoder=make_encoder(config), num_rm_states=num_rm_states,
+    )  # fmt: skip
     return setup, arrays["source"], {n: arrays[n] for n in names}
 
 
@@ -181,4 +194,5 @@ def agent_inputs(
     if nodes is not None and contexts.graphs is not None:
         mask = contexts.graphs.node_mask
         embedding = gather_readout(nodes, mask, rm_id, u, config.gnn_readout)
-    return dqn.Inputs(obs=obs, abstract_state=abstract, embedding=embedding)
+    rm_id, u = jnp.asarray(rm_id, jnp.int32), jnp.asarray(u, jnp.int32)
+    return dqn.Inputs(obs, abstract, embedding, rm_id, u)

@@ -8,7 +8,7 @@ from typing import Any
 import jax
 import jax.numpy as jnp
 
-from rmgeco.agents import dqn
+from rmgeco.agents.dqn import Params
 from rmgeco.agents.train import Trainer, TrainState
 
 
@@ -16,26 +16,27 @@ from rmgeco.agents.train import Trainer, TrainState
 class StartFrom:
     """Trained agents a run starts from (transfer): seed i starts from ``params`` row i.
 
-    The online and target networks both get the parameters and Adam starts afresh, as a new
-    SB3 model that loads a saved policy's weights. ``buffer`` (seed-batched, optional) carries
-    the replay buffer over; epsilon follows the new run's step count, so it restarts unless
-    the config's schedule says otherwise."""
+    What the rest of the agent state becomes is the algorithm's ``load`` (DQN: the online and
+    target networks both get the parameters and Adam starts afresh, as a new SB3 model that
+    loads a saved policy's weights). ``buffer`` (seed-batched, optional) carries the replay
+    buffer over; epsilon follows the new run's step count, so it restarts unless the
+    config's schedule says otherwise."""
 
-    params: dqn.Params
+    params: Params
     buffer: Any = None
 
     def apply(self, state: TrainState, trainer: Trainer) -> TrainState:
-        """``state`` (fresh, padded seeds) with these agents (padded alike) in it."""
+        """``state`` (fresh, padded seeds) with these agents (padded alike) in it: each
+        seed's agent restarted from its parameters by the algorithm's ``load``."""
         count = jax.tree.leaves(state.key)[0].shape[0]
-        params = _placed_like(pad_tree(self.params, count), state.agent.params)
-        opt_state = jax.vmap(dqn.optimizer(trainer.setup.config.agent).init)(params)
-        opt_state = _placed_like(opt_state, state.agent.opt_state)
-        # The target gets its own copy: the train chunk donates the state's buffers.
-        target = jax.tree.map(jnp.copy, params)
-        agent = state.agent.replace(params=params, target_params=target, opt_state=opt_state)
-        state = state.replace(agent=agent)
-        if self.buffer is not None:
-            state = state.replace(buffer=_placed_like(pad_tree(self.buffer, count), state.buffer))
+        algorithm = trainer.setup.algorithm
+        params = _placed_like(pad_tree(self.params, count), algorithm.params(state.agent))
+        buffer = self.buffer
+        if buffer is not None:
+            buffer = _placed_like(pad_tree(buffer, count), state.agent.buffer)
+        load = algorithm.load
+        agent = jax.jit(jax.vmap(load))(state.agent, params, buffer)
+        state = state.replace(agent=_placed_like(agent, state.agent))
         return trainer.refresh_embeddings(state)  # the loaded GNN's, for acting
 
 

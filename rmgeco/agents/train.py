@@ -31,6 +31,7 @@ import jax.numpy as jnp
 from flax import struct
 
 from rmgeco.agents import buffer, dqn
+from rmgeco.agents.counterfactual import counterfactuals
 from rmgeco.agents.episodes import (
     new_episode,
     rm_transition,
@@ -50,10 +51,11 @@ __all__ = [
 
 
 class TrainState(struct.PyTreeNode):
-    """Everything a run carries between steps; leaves have a leading seed axis but ``step``."""
+    """Everything a run carries between steps; leaves have a leading seed axis but ``step``.
+    With an algorithm that runs several envs per seed (``num_envs``), the episode fields
+    (env_state to episode_length) have an env axis after the seed axis."""
 
-    agent: dqn.DQNState
-    buffer: buffer.ReplayBuffer
+    agent: Any  # the algorithm's state: parameters, optimizer, replay buffer or rollout
     env_state: Any
     obs: Any
     context: jax.Array  # int32: the episode's context index (= its RM id)
@@ -62,9 +64,9 @@ class TrainState(struct.PyTreeNode):
     episode_return: jax.Array  # float32: the task's (unshaped) return so far
     episode_length: jax.Array  # int32
     embeddings: jax.Array | None  # float32[C, N, D]: the online GNN's, for acting
-    target_embeddings: jax.Array | None  # float32[C, N, D]: the target GNN's (GECO only)
+    target_embeddings: jax.Array | None  # float32[C, N, D]: of the algorithm's target_params
     key: jax.Array
-    step: jax.Array  # int32[]: env steps taken per seed (shared, unbatched)
+    step: jax.Array  # int32[]: env steps taken per seed, all its envs (shared, unbatched)
 
 
 class ChunkStats(struct.PyTreeNode):
@@ -87,101 +89,136 @@ class ChunkStats(struct.PyTreeNode):
     def count_episode(
         self, done: jax.Array, success: jax.Array, episode_return: jax.Array, length: jax.Array
     ) -> ChunkStats:
-        """Add an episode's totals where ``done`` (a training episode just ended)."""
+        """Add the totals of the episodes that just ended (``done``; any env axis summed)."""
         return self.replace(
-            episodes=self.episodes + done,
-            successes=self.successes + (done & success),
-            return_sum=self.return_sum + jnp.where(done, episode_return, 0.0),
-            length_sum=self.length_sum + jnp.where(done, length, 0),
+            episodes=self.episodes + jnp.sum(done),
+            successes=self.successes + jnp.sum(done & success),
+            return_sum=self.return_sum + jnp.sum(jnp.where(done, episode_return, 0.0)),
+            length_sum=self.length_sum + jnp.sum(jnp.where(done, length, 0)),
         )
 
 
-def _extras(setup: Setup, state: TrainState, label: jax.Array, u_next: jax.Array) -> dict:
-    extras = {"rm": state.context, "u": state.rm_state, "next_u": u_next}
+def over_envs(setup: Setup, fn: Callable) -> Callable:
+    """``fn`` of one env, mapped over the seed's envs when the algorithm runs several."""
+    return fn if setup.algorithm.num_envs is None else jax.vmap(fn)
+
+
+def env_keys(setup: Setup, key: jax.Array) -> jax.Array:
+    """``key`` for one env, or one key per env when the algorithm runs several."""
+    count = setup.algorithm.num_envs
+    return key if count is None else jax.random.split(key, count)
+
+
+def steps_per_iteration(setup: Setup) -> int:
+    """Env steps one loop iteration takes per seed (its envs)."""
+    return setup.algorithm.num_envs or 1
+
+
+def _extras(setup: Setup, context, u, label, u_next, next_label) -> dict:
+    extras = {"rm": context, "u": u, "next_u": u_next}
     if setup.config.abstract_state and setup.config.abstract_state_kind == "labels":
-        extras |= {"label": state.label, "next_label": label}
+        extras |= {"label": label, "next_label": next_label}
     return extras
 
 
-def env_step(setup: Setup, contexts: ContextArrays, state: TrainState, stats: ChunkStats):
-    """One acting step of one seed: act, step, label, RM, store. Returns ``(state, stats,
-    done, reset_key)``: where ``done``, ``episodes.start_episodes`` with ``reset_key`` starts
-    the next episode (the state keeps the finished one's last env state until then)."""
+def _world_step(
+    setup: Setup, contexts: ContextArrays, key: jax.Array, env_state: Any, obs: Any,
+    action: jax.Array, context: jax.Array, u: jax.Array, label: jax.Array,
+) -> tuple[Any, ...]:  # fmt: skip
+    """One env's step, labels and RM step: ``(transition, experience, env_state, label,
+    u', task reward, success)``; the experience is the transition, or with CRM its
+    counterfactual batch (:mod:`rmgeco.agents.counterfactual`)."""
     config = setup.config
-    key, act_key, env_key, reset_key = jax.random.split(state.key, 4)
-    inputs = agent_inputs(setup, contexts, state.obs, state.context, state.rm_state,
-                          state.label, state.embeddings)  # fmt: skip
-    action = dqn.act(act_key, state.agent.params, setup.network, inputs, state.step, config.agent)
-    params = take(contexts.params, state.context)
-    obs, env_state, reward, terminated, truncated, info = setup.env.step(
-        env_key, state.env_state, action, params
+    params = take(contexts.params, context)
+    next_obs, env_state, reward, terminated, truncated, info = setup.env.step(
+        key, env_state, action, params
     )
-    label, u_next, rm_reward, shaped, rm_done = rm_transition(
-        setup, contexts, env_state, state.context, state.rm_state
+    next_label, u_next, rm_reward, shaped, rm_done = rm_transition(
+        setup, contexts, env_state, context, u
     )
     # A terminal RM state ends the episode too (the reward-machines convention); in the
     # Multi-Taxi settings it coincides with the env's objective.
-    terminated = terminated | rm_done
+    env_terminated, terminated = terminated, terminated | rm_done
     task_reward = task_reward_of(setup, reward, rm_reward)
+    learning = shaped if config.reward_shaping else task_reward  # the original used 0 here
     transition = buffer.Transition(
-        obs=state.obs, action=action, next_obs=obs, terminated=terminated,
-        reward=shaped if config.reward_shaping else task_reward,  # the original used 0 here
-        truncated=truncated, extras=_extras(setup, state, label, u_next),
+        obs=obs, action=action, next_obs=next_obs, terminated=terminated,
+        reward=learning * config.learning_reward_scale, truncated=truncated,
+        extras=_extras(setup, context, u, label, u_next, next_label),
+    )  # fmt: skip
+    experience = transition
+    if config.counterfactual:
+        experience = counterfactuals(setup, contexts, transition, context, next_label, reward,
+                                     env_terminated)  # fmt: skip
+    success = setup.task.success(info, rm_reward, rm_done)
+    return transition, experience, env_state, next_label, u_next, task_reward, success
+
+
+def env_step(setup: Setup, contexts: ContextArrays, state: TrainState, stats: ChunkStats):
+    """One acting step of one seed (all its envs): act, step, label, RM, observe. Returns
+    ``(state, stats, done, reset_key)``: where ``done``, ``episodes.start_episodes`` with
+    ``reset_key`` starts the next episode (the state keeps the finished one's last env
+    state until then)."""
+    algorithm = setup.algorithm
+    key, act_key, env_key, reset_key = jax.random.split(state.key, 4)
+    inputs = agent_inputs(setup, contexts, state.obs, state.context, state.rm_state,
+                          state.label, state.embeddings)  # fmt: skip
+    action = algorithm.act(act_key, state.agent, setup.network, inputs, state.step)
+    world = over_envs(setup, lambda *a: _world_step(setup, contexts, *a))
+    transition, experience, env_state, label, u_next, task_reward, success = world(
+        env_keys(setup, env_key), state.env_state, state.obs, action, state.context,
+        state.rm_state, state.label,
     )  # fmt: skip
     episode_return = state.episode_return + task_reward
-    done = terminated | truncated
-    success = setup.task.success(info, rm_reward, rm_done)
-    stats = stats.count_episode(done, success, episode_return, state.episode_length + 1)
+    done = transition.terminated | transition.truncated
+    length = state.episode_length + 1
+    stats = stats.count_episode(done, success, episode_return, length)
     state = state.replace(
-        buffer=buffer.add(state.buffer, transition), env_state=env_state, obs=obs,
-        rm_state=u_next, label=label, key=key,
+        agent=algorithm.observe(state.agent, experience), env_state=env_state,
+        obs=transition.next_obs, rm_state=u_next, label=label, key=key,
         episode_return=jnp.where(done, 0.0, episode_return),
-        episode_length=jnp.where(done, 0, state.episode_length + 1),
+        episode_length=jnp.where(done, 0, length),
     )  # fmt: skip
     return state, stats, done, reset_key
-
-
 def _episode(state: TrainState) -> tuple[Any, ...]:
     return state.obs, state.env_state, state.context, state.rm_state, state.label
 
 
-def make_inputs_fn(
-    setup: Setup, contexts: ContextArrays, dropout_key: jax.Array, target_embed: Any,
-    target_nodes: jax.Array | None = None,
-) -> dqn.InputsFn:  # fmt: skip
-    """The ``inputs_fn`` of one update: the GNN runs once over the bank, rows are gathered
-    by (rm id, u) and (rm id, u'). The online GNN runs with dropout. The target's (called
-    with ``target_embed`` itself) is deterministic, as SB3 keeps its target in eval mode, and
-    its node embeddings ``target_nodes``, when given, are reused: they change only when the
-    target is copied."""
+@dataclass(frozen=True, eq=False)
+class Featurizer:
+    """Stored experience as network inputs, for one update of one seed (the algorithms'
+    ``featurize``, :data:`rmgeco.agents.algorithm.Featurize`): the GNN runs once over the
+    bank, rows are gathered by (rm id, u) and (rm id, u')."""
 
-    def inputs_fn(embed: Any, batch: buffer.Transition) -> tuple[dqn.Inputs, dqn.Inputs]:
-        extras, nodes = batch.extras, None
-        if setup.encoder is not None and embed is target_embed and target_nodes is not None:
-            nodes = target_nodes
-        elif setup.encoder is not None:
-            key = None if embed is target_embed else dropout_key
-            nodes = encode_bank(setup, contexts.graphs, embed, key)
+    setup: Setup
+    contexts: ContextArrays
+    target_nodes: jax.Array | None = None
+    """The cached node embeddings of the algorithm's target parameters (GECO only)."""
+
+    def __call__(
+        self, embed: Any, batch: buffer.Transition, dropout_key: jax.Array | None = None,
+        nodes: jax.Array | None = None,
+    ) -> tuple[dqn.Inputs, dqn.Inputs]:  # fmt: skip
+        setup, contexts, extras = self.setup, self.contexts, batch.extras
+        if setup.encoder is not None and nodes is None:
+            nodes = encode_bank(setup, contexts.graphs, embed, dropout_key)
         now = agent_inputs(setup, contexts, batch.obs, extras["rm"], extras["u"],
                            extras.get("label"), nodes)  # fmt: skip
         after = agent_inputs(setup, contexts, batch.next_obs, extras["rm"], extras["next_u"],
                              extras.get("next_label"), nodes)  # fmt: skip
         return now, after
 
-    return inputs_fn
-
 
 def learn(setup: Setup, contexts: ContextArrays, state: TrainState, stats: ChunkStats):
-    """One DQN update of one seed, then the acting embeddings recomputed once."""
-    config = setup.config.agent
+    """One update of one seed, then the acting embeddings recomputed once."""
+    algorithm = setup.algorithm
     key, sample_key, dropout_key = jax.random.split(state.key, 3)
-    batch = buffer.sample(state.buffer, sample_key, config.batch_size)
-    target = state.agent.target_params.embed
-    inputs_fn = make_inputs_fn(setup, contexts, dropout_key, target, state.target_embeddings)
-    agent, metrics = dqn.update(state.agent, batch, setup.network, config, inputs_fn)
+    featurize = Featurizer(setup, contexts, state.target_embeddings)
+    agent, metrics = algorithm.update((sample_key, dropout_key), state.agent, setup.network,
+                                      featurize)  # fmt: skip
     embeddings = state.embeddings
     if setup.encoder is not None:
-        embeddings = encode_bank(setup, contexts.graphs, agent.params.embed)
+        embeddings = encode_bank(setup, contexts.graphs, algorithm.params(agent).embed)
     stats = stats.replace(
         updates=stats.updates + 1,
         loss_sum=stats.loss_sum + metrics["loss"],
@@ -202,24 +239,35 @@ def init_state(
 ) -> TrainState:
     """A fresh run of one seed: agent, empty buffer, first episode (``step`` 0)."""
     net_key, gnn_key, episode_key, key = jax.random.split(key, 4)
-    obs, env_state, context, u, label = new_episode(setup, contexts, episode_key)
+    starting = over_envs(setup, lambda k: new_episode(setup, contexts, k))
+    obs, env_state, context, u, label = starting(env_keys(setup, episode_key))
     embeddings = None
     if setup.encoder is not None:
         if embed_params is None:
             embed_params = setup.encoder.init(gnn_key, contexts.graphs, method="encode_nodes")
         embeddings = encode_bank(setup, contexts.graphs, embed_params)
     inputs = agent_inputs(setup, contexts, obs, context, u, label, embeddings)
-    agent = dqn.init(net_key, setup.network, setup.config.agent, inputs, embed_params)
-    example = buffer.Transition(obs, jnp.int32(0), jnp.float32(0), obs, jnp.bool_(False),
-                                jnp.bool_(False), {"rm": context, "u": u, "next_u": u})  # fmt: skip
-    state = TrainState(
-        agent=agent, buffer=buffer.init(example, 1), env_state=env_state, obs=obs,
-        context=context, rm_state=u, label=label, episode_return=jnp.float32(0),
-        episode_length=jnp.int32(0), embeddings=embeddings, target_embeddings=embeddings,
-        key=key, step=jnp.int32(0),
+    one = (lambda tree: tree) if setup.algorithm.num_envs is None else _first_env
+    obs0, context0, u0, label0 = one((obs, context, u, label))
+    example = buffer.Transition(
+        obs0, jnp.int32(0), jnp.float32(0), obs0, jnp.bool_(False), jnp.bool_(False),
+        _extras(setup, context0, u0, label0, u0, label0),
     )  # fmt: skip
-    example = example.replace(extras=_extras(setup, state, label, u))
-    return state.replace(buffer=buffer.init(example, setup.config.agent.buffer_size))
+    if setup.config.counterfactual:
+        example = counterfactuals(setup, contexts, example, context0, label0, jnp.float32(0),
+                                  jnp.bool_(False))  # fmt: skip
+    agent = setup.algorithm.init(net_key, setup.network, inputs, example, embed_params)
+    zeros = jnp.zeros_like(jnp.asarray(context))
+    return TrainState(
+        agent=agent, env_state=env_state, obs=obs, context=context, rm_state=u, label=label,
+        episode_return=zeros.astype(jnp.float32), episode_length=zeros.astype(jnp.int32),
+        embeddings=embeddings, key=key, step=jnp.int32(0),
+        target_embeddings=None if setup.algorithm.target_params(agent) is None else embeddings,
+    )  # fmt: skip
+
+
+def _first_env(tree: Any) -> Any:
+    return jax.tree.map(lambda leaf: leaf[0], tree)
 
 
 @dataclass(eq=False)
@@ -267,9 +315,13 @@ class Trainer:
         return self._refresh(self.contexts, state)
 
     def _refresh_batch(self, contexts: ContextArrays, state: TrainState) -> TrainState:
+        algorithm = self.setup.algorithm
         encode = jax.vmap(lambda p: encode_bank(self.setup, contexts.graphs, p))
-        return state.replace(embeddings=encode(state.agent.params.embed),
-                             target_embeddings=encode(state.agent.target_params.embed))  # fmt: skip
+        state = state.replace(embeddings=encode(algorithm.params(state.agent).embed))
+        target = algorithm.target_params(state.agent)
+        if target is None:
+            return state
+        return state.replace(target_embeddings=encode(target.embed))
 
     def chunk(self, state: TrainState) -> tuple[TrainState, ChunkStats]:
         """``eval_interval`` more steps of every seed; ``state`` is donated (consumed)."""
@@ -282,24 +334,26 @@ class Trainer:
 
     def _chunk_batch(self, contexts: ContextArrays, state: TrainState):
         self.traces["chunk"] += 1
-        setup, axes = self.setup, state_axes(state)
+        setup, axes, algorithm = self.setup, state_axes(state), self.setup.algorithm
         acting = jax.vmap(lambda s, st: env_step(setup, contexts, s, st), (axes, 0),
                           (axes, 0, 0, 0))  # fmt: skip
-        starting = jax.vmap(lambda e, d, k: start_episodes(setup, contexts, e, d, k))
+        start = over_envs(setup, lambda e, d, k: start_episodes(setup, contexts, e, d, k))
+        starting = jax.vmap(lambda e, d, k: start(e, d, env_keys(setup, k)))
         updating = jax.vmap(lambda s, st: learn(setup, contexts, s, st), (axes, 0), (axes, 0))
 
         def refresh(state: TrainState) -> TrainState:
             target = jax.vmap(lambda p: encode_bank(setup, contexts.graphs, p))
-            return state.replace(target_embeddings=target(state.agent.target_params.embed))
+            params = algorithm.target_params(state.agent)
+            return state.replace(target_embeddings=target(params.embed))
 
         def learning(state: TrainState, stats: ChunkStats) -> tuple[TrainState, ChunkStats]:
             state, stats = updating(state, stats)
-            if setup.encoder is None:
+            if setup.encoder is None or state.target_embeddings is None:
                 return state, stats
-            # The seeds share the schedule, so seed 0's update count is everyone's: a real
-            # branch, taken when the update has just copied the target.
-            copied = state.agent.updates[0] % dqn.target_period(setup.config.agent) == 0
-            return jax.lax.cond(copied, refresh, lambda s: s, state), stats
+            # The seeds share the schedule, so seed 0's is everyone's: a real branch, taken
+            # when the update has just changed the target.
+            changed = jax.vmap(algorithm.target_changed)(state.agent)[0]
+            return jax.lax.cond(changed, refresh, lambda s: s, state), stats
 
         def body(carry: tuple[TrainState, ChunkStats], _: Any):
             state, stats, done, reset_keys = acting(*carry)
@@ -311,12 +365,13 @@ class Trainer:
             )
             obs, env_state, context, u, label = episode
             state = state.replace(obs=obs, env_state=env_state, context=context, rm_state=u,
-                                  label=label, step=state.step + 1)  # fmt: skip
+                                  label=label, step=state.step + steps_per_iteration(setup))  # fmt: skip
             # `step` is shared by the seeds, so this is a real branch, not a select.
-            update = dqn.is_update_step(setup.config.agent, state.step)
+            update = algorithm.is_update_step(state.step)
             return jax.lax.cond(update, learning, lambda *c: c, state, stats), None
 
         num_seeds = jax.tree.leaves(state.key)[0].shape[0]
         stats = jax.vmap(lambda _: ChunkStats.zeros())(jnp.arange(num_seeds))
-        carry, _ = jax.lax.scan(body, (state, stats), length=setup.config.eval_interval)
+        length = setup.config.eval_interval // steps_per_iteration(setup)
+        carry, _ = jax.lax.scan(body, (state, stats), length=length)
         return carry

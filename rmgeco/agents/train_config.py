@@ -14,11 +14,10 @@ paper's text; for the sector RMs of Grid Navigation both carry the taxi's sector
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
 from typing import Literal
 
-from rmgeco.agents.config import DEFAULT, DQNConfig
+from rmgeco.agents.config import DEFAULT, AlgoConfig, PQNConfig, QLearningConfig
 
 AbstractStateKind = Literal["labels", "rm_state"]
 GraphFeatures = Literal["all", "paper"]
@@ -30,10 +29,11 @@ DropoutImpl = Literal["hash", "threefry"]
 
 @dataclass(frozen=True)
 class TrainConfig:
-    """One training configuration: agent, modifications, GNN, schedule, checkpoints."""
+    """One training configuration: algorithm, modifications, GNN, schedule, checkpoints."""
 
-    dqn: DQNConfig = field(default_factory=lambda: DEFAULT)
-    """DQN hyperparameters (a preset: `rmgeco.agents.config.PAPER` or `DEFAULT`)."""
+    algo: AlgoConfig = field(default_factory=lambda: DEFAULT)
+    """The algorithm and its hyperparameters: DQNConfig (a preset: `rmgeco.agents.config`'s
+    DEFAULT, PAPER, OFFICE), QLearningConfig or PQNConfig."""
     abstract_state: bool = False
     """AS: append the current abstract state (see abstract_state_kind) to the Q-net input."""
     abstract_state_kind: AbstractStateKind = "labels"
@@ -41,7 +41,9 @@ class TrainConfig:
     reward_shaping: bool = False
     """RS: learn from the shaped RM reward instead of the environment's reward."""
     rm_reward_scale: float = 1.0
-    """With RS, the learning reward's scale instead of dqn.reward_scale (the env's)."""
+    """With RS, the learning reward's scale (algo.reward_scale is the env reward's)."""
+    counterfactual: bool = False
+    """CRM: learn from every RM state's counterfactual experience of each step (DQN, Q-learning)."""
     geco: bool = False
     """GECO: append the GNN embedding of the context's RM; the GNN trains with the Q-net."""
     geco_frozen: bool = False
@@ -105,14 +107,24 @@ class TrainConfig:
                 raise ValueError(f"{name}={getattr(self, name)}: must be at least 1")
         if self.geco_frozen and not self.geco:
             raise ValueError("geco_frozen needs geco=True (it freezes the GECO embedding)")
+        if isinstance(self.algo, QLearningConfig) and self.geco:
+            raise ValueError("GECO needs a network: tabular Q-learning has none (use dqn or pqn)")
+        if isinstance(self.algo, PQNConfig):
+            if self.counterfactual:
+                raise ValueError("CRM is for dqn and qlearning; pqn learns on-policy rollouts")
+            steps = self.algo.num_envs * self.algo.rollout_length
+            if self.eval_interval % steps:
+                raise ValueError(
+                    f"eval_interval={self.eval_interval} must be a multiple of pqn's "
+                    f"num_envs x rollout_length = {steps} env steps (one rollout per update)"
+                )
 
     @property
-    def agent(self) -> DQNConfig:
-        """The DQN config as used: ``freeze_embedding`` follows ``geco_frozen``; with RS the
-        reward scale is ``rm_reward_scale`` (``dqn.reward_scale`` is sized for the env's
-        -1 / +100 rewards, while RM rewards are already of order 1)."""
-        scale = self.rm_reward_scale if self.reward_shaping else self.dqn.reward_scale
-        return dataclasses.replace(self.dqn, freeze_embedding=self.geco_frozen, reward_scale=scale)
+    def learning_reward_scale(self) -> float:
+        """What the learning reward is multiplied by before it is stored: with RS
+        ``rm_reward_scale`` (RM rewards are of order 1), else ``algo.reward_scale`` (sized
+        for the env's rewards, e.g. Multi-Taxi's -1 / +100)."""
+        return self.rm_reward_scale if self.reward_shaping else self.algo.reward_scale
 
     @property
     def num_chunks(self) -> int:
@@ -121,7 +133,8 @@ class TrainConfig:
 
     @property
     def modifications(self) -> tuple[str, ...]:
-        """The modifications in use, by the paper's names (AS, RS, GECO, GECOUPT)."""
+        """The modifications in use, by the paper's names (AS, RS, GECO, GECOUPT) and CRM."""
         names = [("AS", self.abstract_state), ("RS", self.reward_shaping)]
         names.append(("GECOUPT" if self.geco_frozen else "GECO", self.geco))
+        names.append(("CRM", self.counterfactual))
         return tuple(name for name, used in names if used)

@@ -41,7 +41,7 @@ def step_flops(setup: Setup, contexts: ContextArrays) -> dict[str, float]:
     stats = jax.eval_shape(ChunkStats.zeros)
     acting = compiled_flops(lambda s, st: env_step(setup, contexts, s, st), state, stats)
     update = compiled_flops(lambda s, st: learn(setup, contexts, s, st), state, stats)
-    per_step = acting + update / setup.config.agent.train_interval
+    per_step = acting + update / getattr(setup.config.algo, "train_interval", 1)
     return {"acting_flops": acting, "update_flops": update, "flops_per_step": per_step}
 
 

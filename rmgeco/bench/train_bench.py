@@ -84,7 +84,7 @@ def time_variant(config: TrainBenchConfig, name: str) -> dict[str, float]:
         "gn", config.num_source, 1, seed=config.seed, sector_size=1
     )
     train_config = TrainConfig(
-        dqn=PAPER, num_seeds=config.seeds, eval_interval=config.chunk,
+        algo=PAPER, num_seeds=config.seeds, eval_interval=config.chunk,
         total_steps=config.steps + config.chunk, seed=config.seed, progress=False,
     )  # fmt: skip
     train_config = dataclasses.replace(train_config, **VARIANTS[name])

@@ -70,7 +70,7 @@ class TrainCommand:
     def train_config(self) -> TrainConfig:
         """The TrainConfig these options describe."""
         base = TrainConfig(
-            dqn=preset(self.preset), num_seeds=self.seeds, seed=self.seed,
+            algo=preset(self.preset), num_seeds=self.seeds, seed=self.seed,
             total_steps=self.steps, eval_interval=self.eval_interval,
             eval_episodes=self.eval_episodes, gnn_readout=self.gnn_readout,  # type: ignore[arg-type]
             abstract_state_kind=self.abstract_state_kind,

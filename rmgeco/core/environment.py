@@ -18,7 +18,9 @@ What the training loop needs, and nothing more:
   that long at most).
 
 The observation is any pytree of arrays; its shapes are the same in every context
-(:func:`observation_spec` reads them without running the env).
+(:func:`observation_spec` reads them without running the env). An env whose observation is
+an int vector of bounded entries may say so with an ``observation_sizes`` attribute (entry i
+in ``[0, sizes[i])``): tabular algorithms need it.
 """
 
 from __future__ import annotations

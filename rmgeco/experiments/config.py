@@ -129,7 +129,7 @@ class ExperimentConfig:
             dqn = dataclasses.replace(dqn, epsilon_start=dqn.epsilon_end)
         steps = self.source_steps if phase == "source" else self.target_steps
         base = TrainConfig(
-            dqn=dqn, num_seeds=self.seeds, seed=self.seed, total_steps=steps,
+            algo=dqn, num_seeds=self.seeds, seed=self.seed, total_steps=steps,
             eval_interval=self.eval_interval, eval_episodes=self.eval_episodes,
             gnn_readout=readout or self.gnn_readout,  # type: ignore[arg-type]
             abstract_state_kind=self.abstract_state_kind,

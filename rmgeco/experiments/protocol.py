@@ -120,10 +120,12 @@ def run_unit(config: ExperimentConfig, store: ResultsStore, unit: Unit) -> None:
     if unit.phase == "source":
         runner, train_config = _runner(config, unit, contexts)
         results = runner.run(train_config)
-        weights = results.best_params if config.transfer_from == "best" else _final(results)
+        params_of = runner.setup.algorithm.params
+        weights = (results.best_params if config.transfer_from == "best"
+                   else _final(results, params_of))  # fmt: skip
         blobs = {"params": checkpoint.to_bytes(weights)}
         if config.carry_buffer:
-            buffer = jax.tree.map(lambda leaf: leaf[: config.seeds], results.state.buffer)
+            buffer = jax.tree.map(lambda leaf: leaf[: config.seeds], _buffer(results.state))
             blobs["buffer"] = checkpoint.to_bytes(buffer)
         store.save_unit(unit.name, store_rows(unit, results, False), extra_files=blobs)
         return
@@ -131,20 +133,28 @@ def run_unit(config: ExperimentConfig, store: ResultsStore, unit: Unit) -> None:
     start = None
     if unit.phase == "transfer":
         source = unit.source().name
-        like = _like(runner, config.seeds, lambda state: state.agent.params)
+        params_of = runner.setup.algorithm.params
+        like = _like(runner, config.seeds, lambda state: params_of(state.agent))
         params = checkpoint.from_bytes(like, store.load_blob(source, "params"))
         buffer = None
         if config.carry_buffer:
-            like = _like(runner, config.seeds, lambda state: state.buffer)
+            like = _like(runner, config.seeds, _buffer)
             buffer = checkpoint.from_bytes(like, store.load_blob(source, "buffer"))
         start = StartFrom(params, buffer)
     results = runner.run(train_config, start=start)
     store.save_unit(unit.name, store_rows(unit, results, True))
 
 
-def _final(results: Results) -> Any:
+def _buffer(state: Any) -> Any:
+    buffer = getattr(state.agent, "buffer", None)
+    if buffer is None:
+        raise ValueError("carry_buffer needs an algorithm with a replay buffer (dqn)")
+    return buffer
+
+
+def _final(results: Results, params_of: Callable[[Any], Any]) -> Any:
     n = results.config.num_seeds
-    return jax.tree.map(lambda leaf: leaf[:n], results.state.agent.params)
+    return jax.tree.map(lambda leaf: leaf[:n], params_of(results.state.agent))
 
 
 def run_experiment(

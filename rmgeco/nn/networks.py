@@ -35,6 +35,8 @@ class MLPEncoder(nn.Module):
 
     hidden: Sequence[int] = (32, 32, 32)
     activate_final: bool = False  # the paper's encoder has ReLU only between its layers
+    layer_norm: bool = False
+    """LayerNorm before each ReLU (PQN)."""
 
     @nn.compact
     def __call__(self, obs: jax.Array) -> jax.Array:
@@ -42,7 +44,7 @@ class MLPEncoder(nn.Module):
         for index, width in enumerate(self.hidden):
             x = nn.Dense(width)(x)
             if index < len(self.hidden) - 1 or self.activate_final:
-                x = nn.relu(x)
+                x = nn.relu(nn.LayerNorm()(x) if self.layer_norm else x)
         return x
 
 
@@ -99,6 +101,8 @@ class QNetwork(nn.Module):
     encoder: nn.Module
     hidden: Sequence[int] = (64, 64)
     dueling: bool = False
+    layer_norm: bool = False
+    """LayerNorm before each hidden layer's ReLU (PQN)."""
 
     @nn.compact
     def __call__(
@@ -110,7 +114,8 @@ class QNetwork(nn.Module):
         ]
         x = jnp.concatenate(parts, axis=-1)
         for width in self.hidden:
-            x = nn.relu(nn.Dense(width)(x))
+            x = nn.Dense(width)(x)
+            x = nn.relu(nn.LayerNorm()(x) if self.layer_norm else x)
         if not self.dueling:
             return nn.Dense(self.num_actions)(x)
         # Dueling (Wang et al. 2016): the mean-subtracted advantage makes V identifiable.

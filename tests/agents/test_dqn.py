@@ -59,7 +59,7 @@ def test_paper_preset_is_the_original_exactly():
         epsilon_decay_steps=50_000, target_update_interval=500, train_interval=4,
         learning_starts=0, buffer_size=1_000_000, loss="huber", max_grad_norm=10.0,
         double_dqn=False, dueling=False, reward_scale=1.0, bootstrap_on_truncation=False,
-        freeze_embedding=False, obs_hidden=(32, 32, 32), q_hidden=(64, 64), encoder="mlp",
+        obs_hidden=(32, 32, 32), q_hidden=(64, 64), encoder="mlp",
     )  # fmt: skip
     assert expected == PAPER
 
@@ -144,16 +144,14 @@ def _numpy_targets(cfg: DQNConfig, selector_table=None) -> np.ndarray:
         bootstrap = target[next_obs].max(axis=1)
     else:
         bootstrap = target[next_obs, online[next_obs].argmax(axis=1)]
-    return np.asarray(HAND_BATCH.reward) * cfg.reward_scale + cfg.gamma * (1 - stop) * bootstrap
+    # Rewards arrive scaled (the loop stores them times TrainConfig.learning_reward_scale).
+    return np.asarray(HAND_BATCH.reward) + cfg.gamma * (1 - stop) * bootstrap
 
 
 @pytest.mark.parametrize("bootstrap", [True, False])
-@pytest.mark.parametrize("scale", [1.0, 0.01])
 @pytest.mark.parametrize("double", [False, True])
-def test_td_target_matches_numpy(bootstrap, scale, double):
-    cfg = dataclasses.replace(
-        PAPER, bootstrap_on_truncation=bootstrap, reward_scale=scale, double_dqn=double
-    )
+def test_td_target_matches_numpy(bootstrap, double):
+    cfg = dataclasses.replace(PAPER, bootstrap_on_truncation=bootstrap, double_dqn=double)
     online, target = Params(q=_table(ONLINE)), Params(q=_table(TARGET))
     td, q_tm1 = dqn.td_errors(online, target, HAND_BATCH, TableQ(4, 2), cfg)
     chosen = np.asarray(ONLINE)[np.asarray(HAND_BATCH.obs), np.asarray(HAND_BATCH.action)]
@@ -242,7 +240,7 @@ def test_target_copied_every_interval_over_train_interval_updates():
 
 def _embedding_setup(freeze: bool):
     """Q-net + a per-RM-state embedding table trained through an inputs_fn, as GECO does."""
-    cfg = dataclasses.replace(DEFAULT, freeze_embedding=freeze, reward_scale=1.0)
+    cfg = dataclasses.replace(DEFAULT, reward_scale=1.0)
     network = dqn.make_network(cfg, 3)
 
     def inputs_fn(embed, batch):
@@ -259,8 +257,8 @@ def _embedding_setup(freeze: bool):
     example = Inputs(batch.obs[0], embedding=table[0])
 
     def run():
-        state = dqn.init(KEY, network, cfg, example, embed_params={"table": table})
-        return state, dqn.update(state, batch, network, cfg, inputs_fn)[0]
+        state = dqn.init(KEY, network, cfg, example, {"table": table}, freeze)
+        return state, dqn.update(state, batch, network, cfg, inputs_fn, freeze)[0]
 
     return jax.jit(run)()
 
@@ -308,8 +306,9 @@ def _train_chain(key, cfg: DQNConfig, steps: int):
         )
         action = dqn.act(keys[0], agent.params, network, Inputs(position[None]), step, cfg)
         new_position, time, reward, terminated, truncated = _chain_step(position, time, action)
-        replay = buffer.add(replay, Transition(position[None], action, reward, new_position[None],
-                                               terminated, truncated))  # fmt: skip
+        # Stored scaled, as the train loop stores them (TrainConfig.learning_reward_scale).
+        replay = buffer.add(replay, Transition(position[None], action, reward * cfg.reward_scale,
+                                               new_position[None], terminated, truncated))  # fmt: skip
 
         def learn(agent):
             batch = buffer.sample(replay, keys[1], cfg.batch_size)

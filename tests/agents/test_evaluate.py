@@ -20,7 +20,7 @@ from rmgeco.tasks.optimum import optimal_return
 
 SEEDS, EPISODES, PICKUP = 2, 3, 4
 STARTS = {"source": [(3, 3), (2, 1)], "target": [(1, 3)]}  # the passenger waits at (0, 0)
-CONFIG = TrainConfig(dqn=dataclasses.replace(DEFAULT, buffer_size=8), num_seeds=SEEDS,
+CONFIG = TrainConfig(algo=dataclasses.replace(DEFAULT, buffer_size=8), num_seeds=SEEDS,
                      eval_episodes=EPISODES, progress=False)  # fmt: skip
 
 

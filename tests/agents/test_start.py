@@ -18,7 +18,7 @@ def test_a_run_started_from_the_best_agents_evaluates_as_they_did() -> None:
     """Same evaluator and keys, so step 0 of the new run repeats each seed's best evaluation;
     with GECO the acting embeddings come from the loaded GNN."""
     contexts = get_context_space("obstacles").sample("gn", 2, 0, seed=0, sector_size=None)
-    config = TrainConfig(dqn=dataclasses.replace(DEFAULT, buffer_size=512), num_seeds=3,
+    config = TrainConfig(algo=dataclasses.replace(DEFAULT, buffer_size=512), num_seeds=3,
                          eval_interval=300, total_steps=900, eval_episodes=3, geco=True,
                          abstract_state=True, reward_shaping=True, progress=False)  # fmt: skip
     setup, source, sets = make_setup(config, contexts, ("source",))

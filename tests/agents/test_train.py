@@ -39,7 +39,7 @@ def contexts(num_source: int = 3):
 
 
 def config(**changes) -> TrainConfig:
-    base = dict(dqn=SMALL, num_seeds=SEEDS, eval_interval=INTERVAL, total_steps=3 * INTERVAL,
+    base = dict(algo=SMALL, num_seeds=SEEDS, eval_interval=INTERVAL, total_steps=3 * INTERVAL,
                 eval_episodes=4, progress=False)  # fmt: skip
     return TrainConfig(**{**base, **changes})
 
@@ -73,7 +73,7 @@ def full_run():
 
 def test_train_state_shapes_and_dtypes():
     _, state, stats = full_run()
-    storage = state.buffer.storage
+    storage = state.agent.buffer.storage
     expected = {
         "obs": ((SEEDS, 6), jnp.int32), "context": ((SEEDS,), jnp.int32),
         "rm_state": ((SEEDS,), jnp.int32), "label": ((SEEDS, 18), jnp.bool_),
@@ -98,8 +98,8 @@ def test_train_state_shapes_and_dtypes():
     assert extras == {"rm": ints, "u": ints, "next_u": ints, "label": labels, "next_label": labels}
     for leaf in jax.tree.leaves((state.agent, state.env_state, stats)):
         assert leaf.shape[0] == SEEDS
-    assert set(state.agent.params.embed) == {"params"}  # the GNN's parameters
-    assert int(state.step) == 2 * INTERVAL and np.all(np.asarray(state.buffer.size) == 2 * INTERVAL)
+    assert set(state.agent.learner.params.embed) == {"params"}  # the GNN's parameters
+    assert int(state.step) == 2 * INTERVAL and np.all(np.asarray(state.agent.buffer.size) == 2 * INTERVAL)
 
 
 def test_no_retrace_between_chunks():
@@ -111,10 +111,12 @@ def test_no_retrace_between_chunks():
 
 def test_stored_reward_is_the_environment_reward_without_rs():
     state, _ = chunks(trainer(), 2)
-    reward = np.asarray(state.buffer.storage.reward)[:, : 2 * INTERVAL]
-    terminated = np.asarray(state.buffer.storage.terminated)[:, : 2 * INTERVAL]
+    reward = np.asarray(state.agent.buffer.storage.reward)[:, : 2 * INTERVAL]
+    terminated = np.asarray(state.agent.buffer.storage.terminated)[:, : 2 * INTERVAL]
     # GN: -1 a step, -1 + 100 on the pickup (the only termination); the original stored 0.
-    np.testing.assert_array_equal(reward, np.where(terminated, 99.0, -1.0))
+    # Stored times the learning scale (DEFAULT's reward_scale, 0.01).
+    expected = np.where(terminated, 99.0, -1.0).astype(np.float32) * np.float32(0.01)
+    np.testing.assert_array_equal(reward, expected)
     assert terminated.any()
 
 
@@ -122,11 +124,11 @@ def test_stored_reward_is_the_shaped_rm_reward_with_rs():
     _, state, _ = full_run()
     machines = contexts().machines("source")
     shaped = make_bank([shaped_machine(m, 0.9) for m in machines])
-    extras = jax.tree.map(lambda x: x[:, : 2 * INTERVAL], state.buffer.storage.extras)
+    extras = jax.tree.map(lambda x: x[:, : 2 * INTERVAL], state.agent.buffer.storage.extras)
     step = jax.vmap(jax.vmap(lambda r, u, label: bank_step(shaped, r, u, label)))
     u_next, reward, _ = step(extras["rm"], extras["u"], extras["next_label"])
     np.testing.assert_array_equal(u_next, extras["next_u"])
-    stored = state.buffer.storage.reward[:, : 2 * INTERVAL]
+    stored = state.agent.buffer.storage.reward[:, : 2 * INTERVAL]
     np.testing.assert_allclose(stored, reward, rtol=1e-6, atol=1e-6)
     assert np.any(np.asarray(stored) < 0) and np.all(np.asarray(stored) <= 1.0 + 1e-6)
 
@@ -138,13 +140,13 @@ def _changed(before, after) -> bool:
 
 def test_geco_trains_the_gnn_and_geco_frozen_keeps_it():
     initial, state, _ = full_run()
-    assert _changed(initial.agent.params.embed, state.agent.params.embed)
-    assert _changed(initial.agent.params.q, state.agent.params.q)
+    assert _changed(initial.agent.learner.params.embed, state.agent.learner.params.embed)
+    assert _changed(initial.agent.learner.params.q, state.agent.learner.params.q)
     frozen = trainer(**VARIANT)
     start = jax.tree.map(jnp.copy, frozen.init(seed_keys(frozen.setup.config)))
     state, _ = frozen.chunk(jax.tree.map(jnp.copy, start))
-    assert not _changed(start.agent.params.embed, state.agent.params.embed)
-    assert _changed(start.agent.params.q, state.agent.params.q)
+    assert not _changed(start.agent.learner.params.embed, state.agent.learner.params.embed)
+    assert _changed(start.agent.learner.params.q, state.agent.learner.params.q)
     # rm_state AS is the one-hot of u; the 'both' readout doubles the embedding width
     assert state.embeddings.shape[-1] == 32
 
@@ -152,14 +154,18 @@ def test_geco_trains_the_gnn_and_geco_frozen_keeps_it():
 def test_target_gnn_runs_without_dropout_and_online_gnn_with_it():
     initial, _, _ = full_run()
     setup, source = trainer(**FULL).setup, trainer(**FULL).contexts
-    batch = jax.tree.map(lambda x: x[0, :8], initial.buffer.storage)
-    target = jax.tree.map(lambda x: x[0], initial.agent.target_params.embed)
-    inputs_fn = train.make_inputs_fn(setup, source, jax.random.key(1), target)
+    batch = jax.tree.map(lambda x: x[0, :8], initial.agent.buffer.storage)
+    target = jax.tree.map(lambda x: x[0], initial.agent.learner.target_params.embed)
+    featurize = train.Featurizer(setup, source)
     deterministic = train.encode_bank(setup, source.graphs, target)
     expected = deterministic[batch.extras["rm"], batch.extras["u"]]
-    np.testing.assert_allclose(inputs_fn(target, batch)[0].embedding, expected, rtol=1e-6)
-    online = jax.tree.map(jnp.copy, target)  # equal values, another object: the online GNN
-    assert not np.allclose(inputs_fn(online, batch)[0].embedding, expected)
+    np.testing.assert_allclose(featurize(target, batch)[0].embedding, expected, rtol=1e-6)
+    dropped = featurize(target, batch, dropout_key=jax.random.key(1))[0].embedding
+    assert not np.allclose(dropped, expected)
+    # DQN's update: the target's embeddings come from the cache, deterministic.
+    cached = train.Featurizer(setup, source, deterministic)
+    inputs_fn_nodes = cached(target, batch, nodes=cached.target_nodes)[0].embedding
+    np.testing.assert_allclose(inputs_fn_nodes, expected, rtol=1e-6)
 
 
 def test_every_episode_draws_its_context_uniformly():
@@ -187,8 +193,8 @@ def test_every_train_config_field_has_a_docstring_and_bad_values_are_refused():
     with pytest.raises(ValueError, match="geco_frozen needs geco"):
         TrainConfig(geco_frozen=True)
     rs = TrainConfig(reward_shaping=True, geco=True, geco_frozen=True)
-    assert rs.agent.reward_scale == 1.0 and rs.agent.freeze_embedding  # RM rewards unscaled
-    assert TrainConfig().agent.reward_scale == DEFAULT.reward_scale
+    assert rs.learning_reward_scale == 1.0  # RM rewards unscaled
+    assert TrainConfig().learning_reward_scale == DEFAULT.reward_scale
     assert rs.modifications == ("RS", "GECOUPT")
 
 
@@ -259,7 +265,7 @@ def test_episode_starts_under_a_cond_equal_starting_them_every_step():
     steps = 4 * INTERVAL  # long enough for every seed to end an episode (<= 100 steps)
     seeds = 4 * jax.local_device_count()  # several per device: their episodes end apart
     setup, source, _ = make_setup(
-        config(dqn=quiet, eval_interval=steps, total_steps=steps, num_seeds=seeds, **FULL),
+        config(algo=quiet, eval_interval=steps, total_steps=steps, num_seeds=seeds, **FULL),
         contexts(),
     )
     trained = Trainer(setup, source)
@@ -285,7 +291,7 @@ def test_episode_starts_under_a_cond_equal_starting_them_every_step():
     expected, expected_stats, finished = reference(trained.init(seed_keys(setup.config)))
     state, stats = trained.chunk(trained.init(seed_keys(setup.config)))
     assert np.all(np.asarray(finished) > 0)  # episodes did end (and restart) in the chunk
-    fields = ("buffer", "env_state", "obs", "context", "rm_state", "label", "episode_return",
+    fields = ("agent", "env_state", "obs", "context", "rm_state", "label", "episode_return",
               "episode_length", "step")  # fmt: skip
     for name in fields:
         jax.tree.map(np.testing.assert_array_equal, getattr(state, name), getattr(expected, name))
@@ -302,11 +308,11 @@ from rmgeco.agents.train_config import TrainConfig
 from rmgeco.agents.setup import make_setup
 from rmgeco.tasks.contexts import get_context_space
 contexts = get_context_space("obstacles").sample("gn", 3, 1, seed=0, sector_size=1)
-config = TrainConfig(dqn=dataclasses.replace(DEFAULT, buffer_size=256), num_seeds={seeds},
+config = TrainConfig(algo=dataclasses.replace(DEFAULT, buffer_size=256), num_seeds={seeds},
                      eval_interval=64, geco=True, total_steps=64, progress=False)
 trainer = Trainer(*make_setup(config, contexts)[:2])
 state, _ = trainer.chunk(trainer.init(seed_keys(config)))
-actions = np.asarray(state.buffer.storage.action).tolist()
+actions = np.asarray(state.agent.buffer.storage.action).tolist()
 data = checkpoint.to_bytes(state)
 state, _ = trainer.chunk(checkpoint.from_bytes(trainer.init(seed_keys(config)), data))
 assert trainer.traces["chunk"] == 1, trainer.traces  # a restored state does not retrace
@@ -335,7 +341,7 @@ def test_seeds_split_over_two_host_devices_give_the_same_runs():
 def _learn(mods: dict, steps: int):
     """DEFAULT preset, GN 4x4, one obstacles context, 2 seeds: greedy success per eval."""
     single = get_context_space("obstacles").sample("gn", 1, 0, seed=0, sector_size=1)
-    cfg = TrainConfig(dqn=DEFAULT, num_seeds=2, eval_interval=5_000, total_steps=steps,
+    cfg = TrainConfig(algo=DEFAULT, num_seeds=2, eval_interval=5_000, total_steps=steps,
                       eval_episodes=10, progress=False, **mods)  # fmt: skip
     setup, source, sets = make_setup(cfg, single, ("source",))
     rows = Runner(setup, source, sets).run().eval_rows

@@ -132,6 +132,12 @@ class Office:
         """Name of every action index."""
         return list(ACTION_NAMES)
 
+    @property
+    def observation_sizes(self) -> tuple[int, int]:
+        """The observation (x, y) is discrete: x in [0, WIDTH), y in [0, HEIGHT) (tables,
+        e.g. tabular Q-learning, index it)."""
+        return WIDTH, HEIGHT
+
     def propositions(self) -> tuple[str, ...]:
         """The letters of ``labels``' entries."""
         return PROPOSITIONS
