@@ -180,6 +180,8 @@ def env_step(setup: Setup, contexts: ContextArrays, state: TrainState, stats: Ch
         episode_length=jnp.where(done, 0, length),
     )  # fmt: skip
     return state, stats, done, reset_key
+
+
 def _episode(state: TrainState) -> tuple[Any, ...]:
     return state.obs, state.env_state, state.context, state.rm_state, state.label
 
@@ -344,6 +346,7 @@ class Trainer:
         def refresh(state: TrainState) -> TrainState:
             target = jax.vmap(lambda p: encode_bank(setup, contexts.graphs, p))
             params = algorithm.target_params(state.agent)
+            assert params is not None  # only called when the algorithm has a target
             return state.replace(target_embeddings=target(params.embed))
 
         def learning(state: TrainState, stats: ChunkStats) -> tuple[TrainState, ChunkStats]:

@@ -99,7 +99,9 @@ def test_train_state_shapes_and_dtypes():
     for leaf in jax.tree.leaves((state.agent, state.env_state, stats)):
         assert leaf.shape[0] == SEEDS
     assert set(state.agent.learner.params.embed) == {"params"}  # the GNN's parameters
-    assert int(state.step) == 2 * INTERVAL and np.all(np.asarray(state.agent.buffer.size) == 2 * INTERVAL)
+    assert int(state.step) == 2 * INTERVAL and np.all(
+        np.asarray(state.agent.buffer.size) == 2 * INTERVAL
+    )
 
 
 def test_no_retrace_between_chunks():

@@ -123,9 +123,7 @@ class PQN:
         steps = jnp.asarray(step)
         return (steps % (self.config.num_envs * self.config.rollout_length) == 0) & (steps > 0)
 
-    def returns(
-        self, agent: PQNAgent, network: nn.Module, featurize: Featurize
-    ) -> jax.Array:
+    def returns(self, agent: PQNAgent, network: nn.Module, featurize: Featurize) -> jax.Array:
         """The rollout's Q(lambda) returns ``[T, E]`` from the current parameters."""
         config, rollout = self.config, agent.rollout
         params = jax.lax.stop_gradient(agent.params)
@@ -174,7 +172,10 @@ class PQN:
             order = jax.random.permutation(order_key, count)
             split = lambda leaf: leaf[order].reshape((config.num_minibatches, size,  # noqa: E731
                                                       *leaf.shape[1:]))  # fmt: skip
-            parts = (jax.tree.map(split, samples), jax.random.split(drop_key, config.num_minibatches))
+            parts = (
+                jax.tree.map(split, samples),
+                jax.random.split(drop_key, config.num_minibatches),
+            )
             return jax.lax.scan(minibatch, carry, parts)
 
         epoch_keys = (jax.random.split(shuffle_key, config.num_epochs),
