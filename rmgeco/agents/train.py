@@ -9,14 +9,16 @@ communication: each device runs its seeds). When the devices do not divide ``num
 (the paper's 15 seeds on 2 devices), the run is padded with copies of the last seed's key
 (:func:`run_seeds`): those copies repeat that seed bit for bit and are dropped from results.
 
-Each step of each seed: epsilon-greedy action on ``Inputs(obs, [AS], [GECO embedding])`` ->
-``env.step`` -> labels of the next state -> RM step -> learning reward (the env's, or with RS
-the shaped RM reward) -> replay buffer; every ``train_interval`` steps a DQN update whose
-``inputs_fn`` runs the GNN once over the context set's RM bank; on episode end a new context
-is drawn uniformly, the env reset and the RM started from the first label
-(:mod:`rmgeco.agents.episodes`). :func:`env_step` and :func:`learn` are one seed's acting
-step and update, the two pieces a chunk repeats (``rmgeco.bench.roofline`` counts their
-FLOPs).
+Each step of each seed: the algorithm's action on ``Inputs(obs, [AS], [GECO embedding])``
+-> ``env.step`` -> labels of the next state -> RM step -> learning reward (the env's, or with
+RS the shaped RM reward, times ``TrainConfig.learning_reward_scale``) -> the algorithm's
+``observe`` (with CRM, the step's counterfactual batch: :mod:`rmgeco.agents.counterfactual`);
+on the algorithm's schedule an ``update`` whose ``featurize`` runs the GNN once over the
+context set's RM bank; on episode end a new context is drawn uniformly, the env reset and
+the RM started from the first label (:mod:`rmgeco.agents.episodes`). An algorithm with
+``num_envs`` steps that many envs per seed side by side (PQN). :func:`env_step` and
+:func:`learn` are one seed's acting step and update, the two pieces a chunk repeats
+(``rmgeco.bench.roofline`` counts their FLOPs). The algorithms: ``docs/algorithms.md``.
 """
 
 from __future__ import annotations
