@@ -50,3 +50,19 @@ def test_train_writes_evaluations_refuses_to_overwrite_and_resumes(
     assert resumed[: len(first)] == first  # the history is kept, not recomputed
     assert sorted({int(r["step"]) for r in resumed}) == [0, 500, 1000, 1500]
     assert len(resumed) == 4 * 2 * 2
+
+
+def test_train_runs_tabular_q_learning_with_crm_on_office(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "office"
+    args = ["train", "--algo", "qlearning", "--setting", "office", "--context-space", "tasks",
+            "--num-source", "2", "--num-target", "0", "--seeds", "2", "--steps", "2000",
+            "--eval-interval", "1000", "--eval-episodes", "1", "--mods", "CRM", "--no-progress",
+            "--out", str(out)]  # fmt: skip
+    assert main(args) == 0
+    assert "CRM on office / tasks: 2 seeds, 2,000 steps" in capsys.readouterr().out
+    written = rows(out)
+    assert len(written) == 3 * 2 * 2 and {r["set"] for r in written} == {"source"}
+    summary = (out / "summary.json").read_text()
+    assert '"learning_rate": 0.1' in summary and '"counterfactual": true' in summary

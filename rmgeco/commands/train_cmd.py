@@ -11,8 +11,9 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
-from rmgeco.agents.config import preset
+from rmgeco.agents.config import AlgoConfig, PQNConfig, QLearningConfig, preset
 from rmgeco.agents.mods import mod_fields, variant_name
 from rmgeco.agents.runner import Results, train
 from rmgeco.agents.train_config import AbstractStateKind, TrainConfig
@@ -40,7 +41,10 @@ class TrainCommand:
     contexts: Path | None = None
     """A saved context set (rmgeco contexts sample) instead of drawing one."""
     mods: tuple[str, ...] = ()
-    """Modifications: any of AS RS GECO GECOUPT (none: plain DQN)."""
+    """Modifications: any of AS RS GECO GECOUPT CRM (none: the plain algorithm)."""
+    algo: Literal["dqn", "qlearning", "pqn"] = "dqn"
+    """Algorithm: 'dqn' (its hyperparameters from --preset), 'qlearning' or 'pqn' (their
+    defaults; docs/algorithms.md)."""
     preset: str = "default"
     """DQN hyperparameters: 'default' (learns), 'paper' (the original's exactly) or 'office'
     (default with the Office protocol's gamma 0.9)."""
@@ -69,8 +73,9 @@ class TrainCommand:
 
     def train_config(self) -> TrainConfig:
         """The TrainConfig these options describe."""
+        algos: dict[str, AlgoConfig] = {"qlearning": QLearningConfig(), "pqn": PQNConfig()}
         base = TrainConfig(
-            algo=preset(self.preset), num_seeds=self.seeds, seed=self.seed,
+            algo=algos.get(self.algo) or preset(self.preset), num_seeds=self.seeds, seed=self.seed,
             total_steps=self.steps, eval_interval=self.eval_interval,
             eval_episodes=self.eval_episodes, gnn_readout=self.gnn_readout,  # type: ignore[arg-type]
             abstract_state_kind=self.abstract_state_kind,
