@@ -12,7 +12,7 @@ import tyro
 
 COMMANDS = {
     "play": "drive a taxi on any named map, or the Office agent (--env office), from the keyboard",
-    "train": "train one configuration: `rmgeco train --mods AS RS GECO --seeds 4 --out runs/x`",
+    "train": "train one configuration: `rmgeco train --mods AS RS GECO --num-seeds 4 --out runs/x`",
     "reproduce": "a paper figure end to end: `rmgeco reproduce fig3 [--quick] [--resume]`",
     "transfer": "a custom transfer study: `rmgeco transfer --setting gn --variants AS+RS ...`",
     "plot": "draw a study's curves and metrics: `rmgeco plot runs/fig3`",
@@ -89,15 +89,16 @@ def _bench(args: list[str]) -> int:
 
 def _train(args: list[str]) -> int:
     os.environ.setdefault("XLA_FLAGS", f"--xla_force_host_platform_device_count={os.cpu_count()}")
+    from rmgeco.commands.algo_flag import parse_command
     from rmgeco.commands.train_cmd import TrainCommand, run_train
     from rmgeco.compile_cache import enable_compile_cache
 
     enable_compile_cache()
 
-    command = tyro.cli(
-        TrainCommand, args=args, prog="rmgeco train",
-        description="Train DQN (with any of AS, RS, GECO) on a context set, all seeds at once, "
-        "evaluating greedily on the source and target contexts.",
+    command = parse_command(
+        TrainCommand, TrainCommand.defaults, args, prog="rmgeco train",
+        description="Train one algorithm (with any of AS, RS, GECO, CRM) on a context set, all "
+        "seeds at once, evaluating greedily on the source and target contexts.",
     )  # fmt: skip
     print(run_train(command)[1])
     return 0

@@ -13,6 +13,8 @@ from pathlib import Path
 
 import pytest
 
+from rmgeco.agents.config import PQNConfig
+from rmgeco.agents.train_config import TrainConfig
 from rmgeco.cli import main
 from rmgeco.experiments.config import ExperimentConfig
 from rmgeco.experiments.presets import PRESETS, get_preset, quick
@@ -41,7 +43,9 @@ def test_config_errors_name_the_bad_value() -> None:
     with pytest.raises(ValueError, match="a readout needs GECO"):
         ExperimentConfig(variants=("AS+RS@mean",))
     with pytest.raises(ValueError, match="target_steps=1000 must be a multiple"):
-        ExperimentConfig(target_steps=1000, eval_interval=300, source_steps=900)
+        ExperimentConfig(target_steps=1000, train=TrainConfig(eval_interval=300, total_steps=900))
+    with pytest.raises(ValueError, match="CRM is for dqn and qlearning"):
+        ExperimentConfig(variants=("AS+CRM",), train=TrainConfig(algo=PQNConfig()))
     with pytest.raises(ValueError, match="unknown context space 'walls'"):
         ExperimentConfig(context_space="walls")
     with pytest.raises(ValueError, match="unknown preset 'fig4'; allowed: fig3"):
@@ -50,17 +54,20 @@ def test_config_errors_name_the_bad_value() -> None:
 
 def test_presets_match_the_paper_figures() -> None:
     fig3 = PRESETS["fig3"]
-    assert (fig3.sector_sizes, fig3.source_sizes, fig3.seeds) == (
+    assert (fig3.sector_sizes, fig3.source_sizes, fig3.train.num_seeds) == (
         ("whole", "2", "1"),
         (1, 5, 10),
         15,
     )
     assert fig3.all_variants() == ("AS+RS", "AS+RS+GECO")
-    assert PRESETS["fig6"].context_space == "changing-entities" and PRESETS["fig6"].seeds == 5
+    assert (
+        PRESETS["fig6"].context_space == "changing-entities"
+        and PRESETS["fig6"].train.num_seeds == 5
+    )
     assert PRESETS["fig8"].all_variants() == ("AS+RS+GECO", "AS+RS+GECO@mean")
     small = quick(fig3)
-    assert small.seeds == 4 and small.source_sizes == (1, 10)
-    assert small.sector_sizes == ("whole", "1") and small.source_steps <= 20_000
+    assert small.train.num_seeds == 4 and small.source_sizes == (1, 10)
+    assert small.sector_sizes == ("whole", "1") and small.train.total_steps <= 20_000
     transfer = dataclasses.replace(fig3, restart_epsilon=False).train_config("AS+RS", "transfer")
     assert transfer.algo.epsilon_start == transfer.algo.epsilon_end
 
@@ -136,12 +143,32 @@ def test_the_other_settings_presets_set_up(name: str) -> None:
     assert source.graphs is not None and set(sets) == {"source", "target"}
 
 
-def test_a_field_added_later_keeps_the_identity_of_studies_stored_before_it():
+def test_a_study_stored_in_the_flat_form_keeps_its_identity(tmp_path: Path) -> None:
+    from rmgeco.experiments.legacy import flat_form, study_identity
     from rmgeco.experiments.store import config_hash
 
-    # The hash `rmgeco reproduce smoke` stored before `abstract_state_kind` existed.
+    # The hash `rmgeco reproduce smoke` stored before `abstract_state_kind` existed (and
+    # before the training config was nested).
     before = "212a2ed10a6874295cb4c8e683696cc19350951772777ec6cfa2e4d9c972510c"
-    assert config_hash(SMOKE.to_dict()) == before
+    flat = flat_form(SMOKE)
+    assert flat is not None and config_hash(flat) == before
+    old = tmp_path / "old"
+    ResultsStore.open(old, flat)
+    assert study_identity(SMOKE, old) == flat  # same options: it resumes
+    fewer = dataclasses.replace(SMOKE, train=dataclasses.replace(SMOKE.train, num_seeds=3))
+    with pytest.raises(StoreError, match="differ from it in seeds"):
+        study_identity(fewer, old)
+    gine = dataclasses.replace(SMOKE, train=dataclasses.replace(SMOKE.train, gnn_layer="gine"))
+    with pytest.raises(StoreError, match="cannot be written in its form"):
+        study_identity(gine, old)
+    assert study_identity(gine, tmp_path / "new") == gine.to_dict()
     office = get_preset("office-tasks")
-    assert office.to_dict()["abstract_state_kind"] == "rm_state"
+    assert flat_form(office)["abstract_state_kind"] == "rm_state"  # type: ignore[index]
     assert office.train_config("AS+RS", "source").abstract_state_kind == "rm_state"
+
+
+def test_the_manifest_records_the_algorithm_and_its_config() -> None:
+    train = TrainConfig(algo=PQNConfig(lambda_=0.3), total_steps=1000, eval_interval=500)
+    data = dataclasses.replace(SMOKE, train=train).to_dict()
+    assert data["train"]["algo"]["name"] == "pqn" and data["train"]["algo"]["lambda_"] == 0.3
+    assert "seeds" not in data and data["train"]["num_seeds"] == 1

@@ -10,7 +10,7 @@ import pytest
 from rmgeco.agents.mods import mod_fields, parse_mods, variant_name
 from rmgeco.cli import main
 
-TINY = ["--num-source", "1", "--num-target", "1", "--seeds", "2", "--eval-interval", "500",
+TINY = ["--num-source", "1", "--num-target", "1", "--num-seeds", "2", "--eval-interval", "500",
         "--eval-episodes", "2", "--no-progress"]  # fmt: skip
 
 
@@ -35,7 +35,7 @@ def test_train_writes_evaluations_refuses_to_overwrite_and_resumes(
 ) -> None:
     out = tmp_path / "run"
     args = ["train", *TINY, "--mods", "AS", "RS", "--out", str(out)]
-    assert main([*args, "--steps", "1000"]) == 0
+    assert main([*args, "--total-steps", "1000"]) == 0
     assert "AS+RS on gn / obstacles: 2 seeds, 1,000 steps" in capsys.readouterr().out
     first = rows(out)
     # steps 0, 500, 1000 x 2 seeds x (1 source + 1 target context)
@@ -43,9 +43,9 @@ def test_train_writes_evaluations_refuses_to_overwrite_and_resumes(
     assert {"contexts.json", "eval.csv", "train.csv", "summary.json"} <= {
         p.name for p in out.iterdir()
     }
-    assert main([*args, "--steps", "1000"]) == 2
+    assert main([*args, "--total-steps", "1000"]) == 2
     assert "pass --resume" in capsys.readouterr().err
-    assert main([*args, "--steps", "1500", "--resume"]) == 0
+    assert main([*args, "--total-steps", "1500", "--resume"]) == 0
     resumed = rows(out)
     assert resumed[: len(first)] == first  # the history is kept, not recomputed
     assert sorted({int(r["step"]) for r in resumed}) == [0, 500, 1000, 1500]
@@ -57,7 +57,7 @@ def test_train_runs_tabular_q_learning_with_crm_on_office(
 ) -> None:
     out = tmp_path / "office"
     args = ["train", "--algo", "qlearning", "--setting", "office", "--context-space", "tasks",
-            "--num-source", "2", "--num-target", "0", "--seeds", "2", "--steps", "2000",
+            "--num-source", "2", "--num-target", "0", "--num-seeds", "2", "--total-steps", "2000",
             "--eval-interval", "1000", "--eval-episodes", "1", "--mods", "CRM", "--no-progress",
             "--out", str(out)]  # fmt: skip
     assert main(args) == 0
@@ -66,3 +66,40 @@ def test_train_runs_tabular_q_learning_with_crm_on_office(
     assert len(written) == 3 * 2 * 2 and {r["set"] for r in written} == {"source"}
     summary = (out / "summary.json").read_text()
     assert '"learning_rate": 0.1' in summary and '"counterfactual": true' in summary
+    assert '"name": "qlearning"' in summary
+
+
+def test_every_hyperparameter_is_a_flag_of_train_and_the_studies(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    from rmgeco.agents.config import PQNConfig
+    from rmgeco.commands.algo_flag import parse_command
+    from rmgeco.commands.experiment_cmd import StudyCommand
+    from rmgeco.commands.train_cmd import TrainCommand
+    from rmgeco.experiments.presets import get_preset
+
+    args = ["--algo", "pqn", "--algo.learning-rate", "3e-4", "--algo.num-envs", "50",
+            "--num-seeds", "3", "--gnn-layer", "gine", "--mods", "AS", "RS"]  # fmt: skip
+    command = parse_command(TrainCommand, TrainCommand.defaults, args, prog="t", description="")
+    config = command.train_config()
+    assert config.algo == PQNConfig(learning_rate=3e-4, num_envs=50)
+    assert (config.num_seeds, config.gnn_layer, config.abstract_state) == (3, "gine", True)
+    assert config.checkpoint_dir == "runs/train/checkpoint"
+    preset = get_preset("fig3", quick_run=True)
+    study = parse_command(
+        StudyCommand, lambda algo: StudyCommand(preset, quick=True).with_algo(algo),
+        ["--quick", "--algo", "dqn-paper", "--algo.gamma", "0.9", "--num-seeds", "2"],
+        prog="s", description="",
+    ).study  # fmt: skip
+    assert (study.train.algo.gamma, study.train.algo.learning_rate) == (0.9, 1e-4)
+    assert study.train.num_seeds == 2 and study.source_sizes == preset.source_sizes
+    with pytest.raises(SystemExit):
+        main(["reproduce", "fig3", "--help"])
+    shown = capsys.readouterr().out
+    for flag in ("--quick", "--resume", "--out", "--algo ", "--algo.learning-rate",
+                 "--num-seeds", "--total-steps", "--target-steps", "--gnn-layer"):  # fmt: skip
+        assert flag in shown, flag
+    for hidden in ("--geco ", "--checkpoint-dir", "--seeds", "--source-steps", "--preset"):
+        assert hidden not in shown, hidden
+    assert main(["train", "--algo", "sarsa"]) == 2
+    assert "--algo 'sarsa'; allowed: dqn, dqn-paper" in capsys.readouterr().err

@@ -110,9 +110,9 @@ class PQNConfig:
     name: ClassVar[str] = "pqn"
     learning_rate: float = 5e-4
     """Adam step size."""
-    num_envs: int = 16
+    num_envs: int = 25
     """Environments per seed, stepped side by side."""
-    rollout_length: int = 8
+    rollout_length: int = 4
     """Steps of every env between updates (the rollout holds num_envs x rollout_length)."""
     num_epochs: int = 2
     """Passes over each rollout."""
@@ -168,13 +168,23 @@ PAPER = dataclasses.replace(
 )
 OFFICE = dataclasses.replace(DEFAULT, gamma=0.9)
 """``DEFAULT`` with the Office protocol's discount, 0.9 (``reference/office-world-facts.md``)."""
-PRESETS: dict[str, DQNConfig] = {"default": DEFAULT, "paper": PAPER, "office": OFFICE}
+AlgoName = Literal["dqn", "dqn-paper", "dqn-office", "qlearning", "pqn"]
+ALGO_PRESETS: dict[str, AlgoConfig] = {
+    "dqn": DEFAULT, "dqn-paper": PAPER, "dqn-office": OFFICE,
+    "qlearning": QLearningConfig(), "pqn": PQNConfig(),
+}  # fmt: skip
+"""The starting points ``--algo NAME`` picks (each field can then be set: ``--algo.lr``)."""
 
 
-def preset(name: str) -> DQNConfig:
-    """The named preset ('default' or 'paper'); ValueError naming the allowed names otherwise."""
+def algo_preset(name: str) -> AlgoConfig:
+    """The named starting point (:data:`ALGO_PRESETS`); ValueError naming the allowed ones."""
     try:
-        return PRESETS[name]
+        return ALGO_PRESETS[name]
     except KeyError:
-        allowed = ", ".join(sorted(PRESETS))
-        raise ValueError(f"unknown DQN preset {name!r}; allowed: {allowed}") from None
+        allowed = ", ".join(ALGO_PRESETS)
+        raise ValueError(f"unknown algorithm {name!r}; allowed: {allowed}") from None
+
+
+def algo_preset_name(config: AlgoConfig) -> str | None:
+    """The name of the preset equal to ``config``, if one is."""
+    return next((name for name, value in ALGO_PRESETS.items() if value == config), None)

@@ -43,7 +43,7 @@ import rlax
 from flax import struct
 
 from rmgeco.agents.buffer import Transition
-from rmgeco.agents.config import DQNConfig
+from rmgeco.agents.config import DQNConfig, PQNConfig
 from rmgeco.nn.networks import QNetwork, make_encoder
 
 
@@ -130,7 +130,7 @@ def _as_args(inputs: Inputs) -> tuple[Any, Any, Any]:
     return inputs.obs, inputs.abstract_state, inputs.embedding
 
 
-def epsilon(config: DQNConfig, step: jax.Array | int) -> jax.Array:
+def epsilon(config: DQNConfig | PQNConfig, step: jax.Array | int) -> jax.Array:
     """Exploration rate after ``step`` env steps: linear from start to end, then constant."""
     schedule = optax.linear_schedule(
         config.epsilon_start, config.epsilon_end, config.epsilon_decay_steps
@@ -144,7 +144,7 @@ def act(
     network: nn.Module,
     inputs: Inputs,
     step: jax.Array | int,
-    config: DQNConfig,
+    config: DQNConfig | PQNConfig,
     greedy: bool = False,
 ) -> jax.Array:
     """Epsilon-greedy int32 action(s) ``[...]``; ``greedy=True`` always takes the argmax."""

@@ -29,12 +29,20 @@ def _bank(contexts: ContextArrays) -> RMBank:
     return RMBank(compiled=contexts.rm, machines=())
 
 
-def new_episode(setup: Setup, contexts: ContextArrays, key: jax.Array) -> tuple[Any, ...]:
-    """A uniformly drawn context, a reset env in it and its RM's start state (Algorithm 1).
+def new_episode(
+    setup: Setup, contexts: ContextArrays, key: jax.Array, previous: jax.Array | None = None
+) -> tuple[Any, ...]:
+    """A context, a reset env in it and its RM's start state (Algorithm 1): the context is
+    drawn uniformly, or, with ``context_order="round_robin"``, the one after ``previous``
+    (the first without one).
 
     Returns ``(obs, env_state, context, rm_state, label)``."""
     context_key, reset_key = jax.random.split(key)
-    context = jax.random.randint(context_key, (), 0, contexts.num_contexts)
+    if setup.config.context_order == "round_robin":
+        after = jnp.int32(-1) if previous is None else jnp.asarray(previous, jnp.int32)
+        context = (after + 1) % contexts.num_contexts
+    else:
+        context = jax.random.randint(context_key, (), 0, contexts.num_contexts)
     params = take(contexts.params, context)
     obs, env_state = setup.env.reset(reset_key, params)
     label = setup.task.labels(env_state, params)
@@ -66,5 +74,5 @@ def start_episodes(
 ) -> tuple[Any, ...]:  # fmt: skip
     """Where ``done``, a new episode (:func:`new_episode` with ``key``) replaces ``going``
     (the running episode's ``(obs, env_state, context, rm_state, label)``)."""
-    fresh = new_episode(setup, contexts, key)
+    fresh = new_episode(setup, contexts, key, previous=going[2])
     return jax.tree.map(lambda new, old: jnp.where(done, new, old), fresh, going)

@@ -76,7 +76,7 @@ class Results:
         write_text_atomic(folder / "eval.csv", _csv(self.eval_rows))
         write_text_atomic(folder / "train.csv", _csv(self.train_rows))
         summary = {
-            "config": dataclasses.asdict(self.config),
+            "config": self.config.to_dict(),
             "timings": self.timings,
             "best_step": self.early.best_step.tolist(),
             "best_source_return": self.early.best_return.tolist(),

@@ -14,8 +14,11 @@ paper's text; for the sector RMs of Grid Navigation both carry the taxi's sector
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Annotated, Any, Literal, TypeVar
+
+import tyro
 
 from rmgeco.agents.config import DEFAULT, AlgoConfig, PQNConfig, QLearningConfig
 
@@ -25,6 +28,11 @@ Readout = Literal["current", "mean", "both"]
 GNNLayer = Literal["gat", "gatv2", "gine"]
 GNNBackend = Literal["dense", "segment", "incidence"]
 DropoutImpl = Literal["hash", "threefry"]
+ContextOrder = Literal["uniform", "round_robin"]
+T = TypeVar("T")
+SetByCommand = Annotated[T, tyro.conf.Suppress]
+"""A field the commands set from their own options (``--mods``, ``--variants``, ``--out``,
+``--resume``): left out of the command line, so that no option exists twice."""
 
 
 @dataclass(frozen=True)
@@ -34,19 +42,19 @@ class TrainConfig:
     algo: AlgoConfig = field(default_factory=lambda: DEFAULT)
     """The algorithm and its hyperparameters: DQNConfig (a preset: `rmgeco.agents.config`'s
     DEFAULT, PAPER, OFFICE), QLearningConfig or PQNConfig."""
-    abstract_state: bool = False
+    abstract_state: SetByCommand[bool] = False
     """AS: append the current abstract state (see abstract_state_kind) to the Q-net input."""
     abstract_state_kind: AbstractStateKind = "labels"
     """AS vector: 'labels' (the current proposition vector, as the original) or 'rm_state'."""
-    reward_shaping: bool = False
+    reward_shaping: SetByCommand[bool] = False
     """RS: learn from the shaped RM reward instead of the environment's reward."""
     rm_reward_scale: float = 1.0
     """With RS, the learning reward's scale (algo.reward_scale is the env reward's)."""
-    counterfactual: bool = False
+    counterfactual: SetByCommand[bool] = False
     """CRM: learn from every RM state's counterfactual experience of each step (DQN, Q-learning)."""
-    geco: bool = False
+    geco: SetByCommand[bool] = False
     """GECO: append the GNN embedding of the context's RM; the GNN trains with the Q-net."""
-    geco_frozen: bool = False
+    geco_frozen: SetByCommand[bool] = False
     """GECO-frozen: GECO with the GNN weights kept fixed (initial or pretrained ones)."""
     gnn_layer: GNNLayer = "gat"
     """GNN message-passing layer: 'gat' (PyG GATConv, the paper's), 'gatv2' or 'gine'."""
@@ -67,10 +75,14 @@ class TrainConfig:
     """GNN dropout masks: 'hash' (a counter hash: cheap on CPU) or 'threefry' (nn.Dropout)."""
     gnn_features: GraphFeatures = "all"
     """Graph features: 'all' (rmgeco.rm.graph's columns) or 'paper' (labels; shaped reward)."""
+    context_order: ContextOrder = "uniform"
+    """Training contexts per episode: drawn 'uniform'ly (the paper's Algorithm 1) or in turn,
+    'round_robin' (the reward-machine literature's multi-task protocol)."""
     shaping_gamma: float = 0.9
     """Discount of the RM potentials for RS and the graphs' shaped rewards (paper: 0.9)."""
     total_steps: int = 100_000
-    """Environment steps per seed; a multiple of eval_interval."""
+    """Environment steps per seed; a multiple of eval_interval (in a study: the source runs';
+    target_steps sets the transfer and scratch runs')."""
     eval_interval: int = 1_000
     """Environment steps per jitted chunk; the agent is evaluated after each one."""
     eval_episodes: int = 10
@@ -83,13 +95,13 @@ class TrainConfig:
     """Stop after this many evaluations without a better mean source return (original: 10)."""
     early_stopping_min_steps: int = 50_000
     """Early stopping only from this many environment steps on (the original's 50,000)."""
-    checkpoint_dir: str | None = None
+    checkpoint_dir: SetByCommand[str | None] = None
     """Folder for checkpoints; None saves none."""
-    checkpoint_interval: int | None = None
+    checkpoint_interval: SetByCommand[int | None] = None
     """Environment steps between checkpoints (a multiple of eval_interval); None: at the end."""
-    resume: bool = False
+    resume: SetByCommand[bool] = False
     """Resume from the checkpoint in checkpoint_dir when there is one."""
-    progress: bool = True
+    progress: SetByCommand[bool] = True
     """Show a rich progress bar with steps/s and ETA."""
 
     def __post_init__(self) -> None:
@@ -118,6 +130,12 @@ class TrainConfig:
                     f"eval_interval={self.eval_interval} must be a multiple of pqn's "
                     f"num_envs x rollout_length = {steps} env steps (one rollout per update)"
                 )
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able, with the algorithm's name beside its fields (``algo.name``)."""
+        data = dataclasses.asdict(self)
+        data["algo"] = {"name": self.algo.name, **data["algo"]}
+        return data
 
     @property
     def learning_reward_scale(self) -> float:

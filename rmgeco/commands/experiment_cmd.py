@@ -7,14 +7,18 @@ continues an interrupted study in the same folder, redoing only unfinished runs.
 
 from __future__ import annotations
 
-import argparse
+import dataclasses
 import json
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Annotated
 
 import tyro
 
+from rmgeco.agents.config import AlgoName, algo_preset
+from rmgeco.commands.algo_flag import parse_command, selector
 from rmgeco.experiments.analysis import (
     curves,
     metric_rows,
@@ -23,7 +27,9 @@ from rmgeco.experiments.analysis import (
     transfer_metrics,
 )
 from rmgeco.experiments.config import ExperimentConfig, sector_label
-from rmgeco.experiments.presets import PRESETS, get_preset
+from rmgeco.experiments.learning import LearningStudy, run_learning_study
+from rmgeco.experiments.legacy import study_identity
+from rmgeco.experiments.presets import PRESETS, Study, get_preset
 from rmgeco.experiments.protocol import context_set, run_experiment
 from rmgeco.experiments.store import ResultsStore
 
@@ -42,7 +48,8 @@ def run_study(
     report: Callable[[str], None] = print,
 ) -> str:  # fmt: skip
     """Run (or resume) the study into ``out``; write and return its metrics summary."""
-    store = ResultsStore.open(out, config.to_dict(), seeds=list(range(config.seeds)),
+    store = ResultsStore.open(out, study_identity(config, out),
+                              seeds=list(range(config.train.num_seeds)),
                               context_sets=context_sets(config), resume=resume)  # fmt: skip
     began = time.perf_counter()
     run_experiment(config, store, report)
@@ -53,12 +60,41 @@ def run_study(
     return text
 
 
-def _flags(args: list[str], prog: str) -> tuple[argparse.Namespace, list[str]]:
-    parser = argparse.ArgumentParser(prog=prog, add_help=False)
-    parser.add_argument("--quick", action="store_true")
-    parser.add_argument("--resume", action="store_true")
-    parser.add_argument("--out", type=Path)
-    return parser.parse_known_args(args)
+@dataclass(frozen=True)
+class StudyCommand:
+    """A study and where it goes; ``study`` holds every field (flags without prefix:
+    ``--variants``, ``--num-seeds``, ``--algo.learning-rate``)."""
+
+    study: Annotated[Study, tyro.conf.arg(name="")]
+    """The study: contexts, variants, sizes and the runs' training configuration."""
+    algo_name: Annotated[AlgoName | None, tyro.conf.arg(name="algo")] = None
+    """Algorithm and its defaults (dqn, dqn-paper, dqn-office, qlearning, pqn); None: the
+    preset's. --algo.FIELD sets a hyperparameter."""
+    out: Path | None = None
+    """Results folder (default: runs/NAME, runs/NAME-quick with --quick)."""
+    resume: bool = False
+    """Continue the study in --out, redoing only unfinished runs."""
+    quick: bool = False
+    """The preset's minutes-long version (reproduce; fewer seeds, steps and sizes)."""
+
+    def with_algo(self, name: str | None) -> StudyCommand:
+        """The command with algorithm ``name``'s defaults (None: unchanged)."""
+        if name is None:
+            return self
+        train = dataclasses.replace(self.study.train, algo=algo_preset(name))
+        study = dataclasses.replace(self.study, train=train)
+        return dataclasses.replace(self, study=study, algo_name=name)  # type: ignore[arg-type]
+
+
+def _run(command: StudyCommand, default_out: Path) -> int:
+    out = command.out or default_out
+    study = command.study
+    if isinstance(study, LearningStudy):
+        print(run_learning_study(study, out, command.resume))
+    else:
+        print(run_study(study, out, command.resume))
+    print(f"results in {out}; plot them with `rmgeco plot {out}`")
+    return 0
 
 
 def reproduce(args: list[str]) -> int:
@@ -68,29 +104,28 @@ def reproduce(args: list[str]) -> int:
         print(f"usage: rmgeco reproduce PRESET [--quick] [--out DIR] [--resume] [fields]\n"
               f"presets: {names}; `rmgeco reproduce fig3 --help` lists the fields")  # fmt: skip
         return 2
-    flags, rest = _flags(args[1:], "rmgeco reproduce")
-    preset = get_preset(args[0], flags.quick)
-    config = tyro.cli(ExperimentConfig, default=preset, args=rest,
-                      prog=f"rmgeco reproduce {args[0]} [--quick] [--out DIR] [--resume]",
-                      description=f"Run the {args[0]} preset; every field can be overridden.")  # fmt: skip
-    suffix = "-quick" if flags.quick else ""
-    out = flags.out or Path("runs") / f"{config.name}{suffix}"
-    print(run_study(config, out, flags.resume))
-    print(f"results in {out}; plot them with `rmgeco plot {out}`")
-    return 0
+    name, rest = args[0], args[1:]
+    quick = bool(selector(rest, "--quick", takes_value=False))
+    preset = get_preset(name, quick)
+    command = parse_command(
+        StudyCommand, lambda algo: StudyCommand(preset, quick=quick).with_algo(algo), rest,
+        prog=f"rmgeco reproduce {name}",
+        description=f"Run the {name} preset; every field can be overridden.",
+    )  # fmt: skip
+    return _run(command, Path("runs") / f"{command.study.name}{'-quick' if quick else ''}")
 
 
 def transfer(args: list[str]) -> int:
     """``rmgeco transfer [--FIELD VALUE ...] --out DIR [--resume]``: a custom study."""
-    flags, rest = _flags(args, "rmgeco transfer")
-    config = tyro.cli(ExperimentConfig, args=rest,
-                      prog="rmgeco transfer [--out DIR] [--resume]",
-                      description="A custom transfer study: any setting, space, variants, "
-                      "sector and source sizes, seeds.")  # fmt: skip
-    out = flags.out or Path("runs") / config.name
-    print(run_study(config, out, flags.resume))
-    print(f"results in {out}; plot them with `rmgeco plot {out}`")
-    return 0
+    command = parse_command(
+        StudyCommand, lambda algo: StudyCommand(ExperimentConfig()).with_algo(algo), args,
+        prog="rmgeco transfer",
+        description="A custom transfer study: any setting, space, variants, sector and "
+        "source sizes, algorithm, seeds.",
+    )  # fmt: skip
+    if command.quick:
+        raise ValueError("--quick is for `rmgeco reproduce PRESET`; transfer has no preset")
+    return _run(command, Path("runs") / command.study.name)
 
 
 def plot(args: list[str]) -> int:
@@ -100,7 +135,7 @@ def plot(args: list[str]) -> int:
         return 2
     from rmgeco.experiments.plots import plot_store
 
-    flags, _ = _flags(args[1:], "rmgeco plot")
-    for path in plot_store(Path(args[0]), flags.out):
+    out = selector(args[1:], "--out")
+    for path in plot_store(Path(args[0]), None if out is None else Path(str(out))):
         print(path)
     return 0

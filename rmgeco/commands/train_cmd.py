@@ -11,20 +11,27 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import Annotated
 
-from rmgeco.agents.config import AlgoConfig, PQNConfig, QLearningConfig, preset
+import tyro
+
+from rmgeco.agents.config import AlgoName, algo_preset
 from rmgeco.agents.mods import mod_fields, variant_name
 from rmgeco.agents.runner import Results, train
-from rmgeco.agents.train_config import AbstractStateKind, TrainConfig
+from rmgeco.agents.train_config import TrainConfig
 from rmgeco.core.contexts import ContextSet
 from rmgeco.core.task import parse_resolution
 from rmgeco.registry import get_context_space
 
+COMMAND_TRAINING = TrainConfig(num_seeds=4, total_steps=100_000, eval_interval=5_000)
+"""``rmgeco train``'s training defaults."""
+
 
 @dataclass(frozen=True)
 class TrainCommand:
-    """What to train, on which contexts, and where to write it."""
+    """What to train, on which contexts, and where to write it; ``train`` holds every
+    hyperparameter (flags without prefix: ``--num-seeds``, ``--total-steps``,
+    ``--gnn-layer``, ``--algo.learning-rate``)."""
 
     setting: str = "gn"
     """Task: gn, ap, pd, pdfc (Multi-Taxi) or office."""
@@ -42,48 +49,34 @@ class TrainCommand:
     """A saved context set (rmgeco contexts sample) instead of drawing one."""
     mods: tuple[str, ...] = ()
     """Modifications: any of AS RS GECO GECOUPT CRM (none: the plain algorithm)."""
-    algo: Literal["dqn", "qlearning", "pqn"] = "dqn"
-    """Algorithm: 'dqn' (its hyperparameters from --preset), 'qlearning' or 'pqn' (their
-    defaults; docs/algorithms.md)."""
-    preset: str = "default"
-    """DQN hyperparameters: 'default' (learns), 'paper' (the original's exactly) or 'office'
-    (default with the Office protocol's gamma 0.9)."""
-    seeds: int = 4
-    """Independent runs trained together."""
-    seed: int = 0
-    """Root seed of the runs."""
-    steps: int = 100_000
-    """Environment steps per seed."""
-    eval_interval: int = 5_000
-    """Steps between greedy evaluations (and the jitted chunk length)."""
-    eval_episodes: int = 10
-    """Greedy episodes per context at each evaluation."""
-    gnn_readout: str = "current"
-    """GECO readout: current, mean or both."""
-    abstract_state_kind: AbstractStateKind = "labels"
-    """AS vector: 'labels' (the current propositions) or 'rm_state' (the one-hot RM state)."""
-    early_stopping_patience: int | None = None
-    """Stop a seed after this many evaluations without improvement (original: 10)."""
+    algo_name: Annotated[AlgoName, tyro.conf.arg(name="algo")] = "dqn"
+    """Algorithm and its defaults: dqn, dqn-paper (the original's DQN exactly), dqn-office
+    (gamma 0.9), qlearning, pqn (docs/algorithms.md); --algo.FIELD sets a hyperparameter."""
     out: Path = Path("runs/train")
     """Output folder."""
     resume: bool = False
     """Continue from the checkpoint in --out."""
     progress: bool = True
     """Show a progress bar."""
+    train: Annotated[TrainConfig, tyro.conf.arg(name="")] = COMMAND_TRAINING
+    """The training configuration (its flags have no prefix: --num-seeds, --algo.gamma)."""
+
+    @classmethod
+    def defaults(cls, algo: str | None = None) -> TrainCommand:
+        """The command's defaults, with algorithm ``algo``'s (see ``--algo``)."""
+        command = cls()
+        if algo is None:
+            return command
+        train = dataclasses.replace(command.train, algo=algo_preset(algo))
+        return dataclasses.replace(command, algo_name=algo, train=train)  # type: ignore[arg-type]
 
     def train_config(self) -> TrainConfig:
         """The TrainConfig these options describe."""
-        algos: dict[str, AlgoConfig] = {"qlearning": QLearningConfig(), "pqn": PQNConfig()}
-        base = TrainConfig(
-            algo=algos.get(self.algo) or preset(self.preset), num_seeds=self.seeds, seed=self.seed,
-            total_steps=self.steps, eval_interval=self.eval_interval,
-            eval_episodes=self.eval_episodes, gnn_readout=self.gnn_readout,  # type: ignore[arg-type]
-            abstract_state_kind=self.abstract_state_kind,
-            early_stopping_patience=self.early_stopping_patience,
-            checkpoint_dir=str(self.out / "checkpoint"), checkpoint_interval=self.eval_interval,
-            resume=self.resume, progress=self.progress,
+        return dataclasses.replace(
+            self.train, checkpoint_dir=str(self.out / "checkpoint"),
+            checkpoint_interval=self.train.eval_interval, resume=self.resume,
+            progress=self.progress, **mod_fields(self.mods),
         )  # fmt: skip
-        return dataclasses.replace(base, **mod_fields(self.mods))
 
     def context_set(self) -> ContextSet:
         """The saved set, or one drawn from the options."""

@@ -135,7 +135,7 @@ def summary_markdown(
         cells[key][row["metric"]][row["statistic"]] = row["value"]
     head = ["sector", "variant", "n", "JS", "TT (censored)", "TR", "AUC", "final"]
     lines = [f"# {config.name}: transfer metrics", "",
-             f"{config.seeds} seeds; normalised target scores (0 = worst, 1 = optimal return); "
+             f"{config.train.num_seeds} seeds; normalised target scores (0 = worst, 1 = optimal return); "
              f"TT threshold {config.threshold}; mean [95 % bootstrap CI].", "",
              "| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]  # fmt: skip
     for (sector, variant, n), stats in sorted(cells.items()):

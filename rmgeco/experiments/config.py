@@ -3,25 +3,28 @@
 An experiment is a grid: every sector size x every variant x every source-set size gets a
 source training run and a transfer run; every sector size x variant gets one from-scratch
 baseline on the target (shared by the source sizes, whose target contexts are the same:
-``ContextSpace.sample`` draws the targets first). Each run trains ``seeds`` seeds at once.
+``ContextSpace.sample`` draws the targets first). Each run trains ``train.num_seeds`` seeds at
+once. The runs' training configuration is one nested :class:`TrainConfig` (``train``), whose
+flags have no prefix on the command line (``--num-seeds``, ``--algo.learning-rate``).
 """
 
 from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
-from rmgeco.agents.config import preset
+import tyro
+
+from rmgeco.agents.config import QLearningConfig
 from rmgeco.agents.mods import mod_fields, variant_name
-from rmgeco.agents.train_config import AbstractStateKind, TrainConfig
+from rmgeco.agents.train_config import TrainConfig
 from rmgeco.core.task import parse_resolution
 from rmgeco.registry import domain_of, get_context_space
 
 TransferFrom = Literal["best", "final"]
-ADDED_AT_DEFAULT = {"abstract_state_kind": "labels"}
-"""Fields added after studies were stored: left out of ``to_dict`` at their default, so that
-a study stored before them keeps its identity (its config hash) and resumes."""
+STUDY_TRAINING = TrainConfig(num_seeds=15, total_steps=100_000, eval_interval=2_500)
+"""A study's training defaults: the paper's 15 seeds and 100,000 source steps."""
 
 
 def sector_label(size: str) -> str:
@@ -44,7 +47,7 @@ class ExperimentConfig:
     sector_sizes: tuple[str, ...] = ("whole", "2", "1")
     """RM resolutions: sector sides in cells, or 'whole' (the paper's 3 / 6 / 18 states)."""
     variants: tuple[str, ...] = ("AS+RS", "AS+RS+GECO")
-    """Modification sets, each 'plain' or names joined by '+' (AS, RS, GECO, GECOUPT); a GECO
+    """Modification sets, each 'plain' or names joined by '+' (AS, RS, GECO, GECOUPT, CRM); a GECO
     variant may name its readout after '@' (fig8: 'AS+RS+GECO@mean')."""
     source_sizes: tuple[int, ...] = (1, 5, 10)
     """Source-set sizes (number of source contexts) to transfer from."""
@@ -52,26 +55,9 @@ class ExperimentConfig:
     """Target contexts (the paper: one)."""
     context_seed: int = 0
     """Seed of the context draws."""
-    seeds: int = 15
-    """Seeds per run (the paper: 15; 5 for fig6)."""
-    seed: int = 0
-    """Root seed of the runs."""
-    source_steps: int = 100_000
-    """Environment steps per seed on the source set."""
     target_steps: int = 50_000
-    """Environment steps per seed on the target (transfer and scratch)."""
-    eval_interval: int = 2_500
-    """Steps between greedy evaluations (and the jitted chunk length)."""
-    eval_episodes: int = 10
-    """Greedy episodes per context at each evaluation."""
-    preset: str = "default"
-    """DQN hyperparameters: 'default' (learns), 'paper' (the original's exactly) or 'office'
-    (default with the Office protocol's gamma 0.9)."""
-    abstract_state_kind: AbstractStateKind = "labels"
-    """AS vector: 'labels' (the current propositions, as the original) or 'rm_state' (the
-    one-hot RM state: Office, where the labels do not tell the RM state)."""
-    gnn_readout: Literal["current", "mean", "both"] = "current"
-    """GECO readout (fig8 compares 'current' and 'mean')."""
+    """Environment steps per seed on the target (transfer and scratch); the source runs'
+    are --total-steps."""
     transfer_from: TransferFrom = "best"
     """Source weights the transfer starts from: the best evaluation's or the final ones."""
     restart_epsilon: bool = True
@@ -82,6 +68,9 @@ class ExperimentConfig:
     """Time-to-threshold: this fraction of the way from the worst to the optimal return."""
     jumpstart_evals: int = 1
     """Jumpstart averages the first this many evaluations after transfer."""
+    train: Annotated[TrainConfig, tyro.conf.arg(name="")] = STUDY_TRAINING
+    """Every run's training configuration (algorithm, GNN, seeds, schedule); the variants
+    set the modifications, the phases the lengths."""
 
     def __post_init__(self) -> None:
         domain_of(self.setting)
@@ -93,18 +82,16 @@ class ExperimentConfig:
         self.all_variants()
         if not self.source_sizes or min(self.source_sizes) < 1:
             raise ValueError(f"source_sizes {self.source_sizes}: need at least one size >= 1")
-        for name in ("seeds", "num_target", "source_steps", "target_steps", "eval_interval"):
+        for name in ("num_target", "target_steps", "jumpstart_evals"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name}={getattr(self, name)}: must be at least 1")
-        for name in ("source_steps", "target_steps"):
-            if getattr(self, name) % self.eval_interval:
-                raise ValueError(
-                    f"{name}={getattr(self, name)} must be a multiple of "
-                    f"eval_interval={self.eval_interval}"
-                )
+        if self.target_steps % self.train.eval_interval:
+            raise ValueError(f"target_steps={self.target_steps} must be a multiple of "
+                             f"eval_interval={self.train.eval_interval}")  # fmt: skip
         if not 0.0 < self.threshold <= 1.0:
             raise ValueError(f"threshold={self.threshold}: a fraction in (0, 1]")
-        preset(self.preset)
+        for variant in self.all_variants():
+            self.train_config(variant, "source")  # each run's config is valid (e.g. CRM+pqn)
 
     def all_variants(self) -> tuple[str, ...]:
         """The variants' canonical names (``"rs+as"`` -> ``"AS+RS"``), readout kept."""
@@ -124,22 +111,17 @@ class ExperimentConfig:
     def train_config(self, variant: str, phase: str) -> TrainConfig:
         """The TrainConfig of one run: ``phase`` 'source', 'transfer' or 'scratch'."""
         mods, _, readout = variant.partition("@")
-        dqn = preset(self.preset)
-        if phase == "transfer" and not self.restart_epsilon:
-            dqn = dataclasses.replace(dqn, epsilon_start=dqn.epsilon_end)
-        steps = self.source_steps if phase == "source" else self.target_steps
-        base = TrainConfig(
-            algo=dqn, num_seeds=self.seeds, seed=self.seed, total_steps=steps,
-            eval_interval=self.eval_interval, eval_episodes=self.eval_episodes,
-            gnn_readout=readout or self.gnn_readout,  # type: ignore[arg-type]
-            abstract_state_kind=self.abstract_state_kind,
+        algo = self.train.algo
+        if phase == "transfer" and not self.restart_epsilon and not isinstance(
+                algo, QLearningConfig):  # fmt: skip
+            algo = dataclasses.replace(algo, epsilon_start=algo.epsilon_end)
+        return dataclasses.replace(
+            self.train, algo=algo,
+            gnn_readout=readout or self.train.gnn_readout,  # type: ignore[arg-type]
+            total_steps=self.train.total_steps if phase == "source" else self.target_steps,
+            **mod_fields(mods),
         )  # fmt: skip
-        return dataclasses.replace(base, **mod_fields(mods))
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-able (what the results store hashes); see :data:`ADDED_AT_DEFAULT`."""
-        data = dataclasses.asdict(self)
-        for name, default in ADDED_AT_DEFAULT.items():
-            if data[name] == default:
-                del data[name]
-        return data
+        """JSON-able (what the results store hashes), the algorithm's name included."""
+        return {**dataclasses.asdict(self), "train": self.train.to_dict()}

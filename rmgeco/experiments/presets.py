@@ -1,27 +1,41 @@
 """The paper's figures as experiment presets, plus ``settings-ap`` / ``-pd`` / ``-pdfc`` (beyond
 the paper: its next step, the other task settings), ``office-tasks`` / ``office-objects``
-(transfer on the Office domain: the paper's "more complex domains") and ``smoke``.
+(transfer on the Office domain: the paper's "more complex domains"), ``office-crm`` (a
+:class:`LearningStudy`: the reward-machine literature's Office protocol, Q-learning with and
+without RS and CRM, no transfer) and ``smoke``.
 
 Each preset is an :class:`ExperimentConfig`; ``quick`` gives a version that runs in minutes
 on a 2-core CPU: fewer seeds and steps, and for the grids of fig3-like presets two of the
 three sector sizes and the smallest and largest source sets (every preset's distinct shapes
 compile once per run, about 5-15 s each, which dominates short runs). Any field can still be
-overridden from the command line (``rmgeco reproduce fig3 --quick --seeds 8``).
+overridden from the command line (``rmgeco reproduce fig3 --quick --num-seeds 8``).
 """
 
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
+from rmgeco.agents.config import OFFICE
+from rmgeco.agents.train_config import TrainConfig
 from rmgeco.experiments.config import ExperimentConfig
+from rmgeco.experiments.learning import LearningStudy
+
+Study = ExperimentConfig | LearningStudy
 
 _FIG3 = ExperimentConfig(
     name="fig3", setting="gn", context_space="obstacles", sector_sizes=("whole", "2", "1"),
-    variants=("AS+RS", "AS+RS+GECO"), source_sizes=(1, 5, 10), seeds=15,
-    source_steps=60_000, target_steps=30_000, eval_interval=2_500, eval_episodes=10,
+    variants=("AS+RS", "AS+RS+GECO"), source_sizes=(1, 5, 10), target_steps=30_000,
+    train=TrainConfig(num_seeds=15, total_steps=60_000, eval_interval=2_500, eval_episodes=10),
 )  # fmt: skip
 
-PRESETS: dict[str, ExperimentConfig] = {
+
+def _train(config: ExperimentConfig, **fields: Any) -> TrainConfig:
+    """``config.train`` with these fields changed."""
+    return dataclasses.replace(config.train, **fields)
+
+
+PRESETS: dict[str, Study] = {
     "fig3": _FIG3,
     "fig5": dataclasses.replace(_FIG3, name="fig5", source_sizes=(2, 3, 20)),
     "fig6": dataclasses.replace(
@@ -31,7 +45,7 @@ PRESETS: dict[str, ExperimentConfig] = {
         sector_sizes=("1",),
         variants=("plain", "GECO"),
         source_sizes=(1, 2, 5, 10),
-        seeds=5,
+        train=_train(_FIG3, num_seeds=5),
     ),
     "fig7": dataclasses.replace(_FIG3, name="fig7", context_space="fixed-entities"),
     "fig8": dataclasses.replace(_FIG3, name="fig8", variants=("AS+RS+GECO", "AS+RS+GECO@mean")),
@@ -43,9 +57,8 @@ PRESETS: dict[str, ExperimentConfig] = {
             context_space="changing-entities",
             sector_sizes=("whole",),
             source_sizes=(5,),
-            seeds=5,
-            source_steps=100_000,
             target_steps=50_000,
+            train=_train(_FIG3, num_seeds=5, total_steps=100_000),
         )
         for setting in ("ap", "pd", "pdfc")
     },
@@ -57,13 +70,15 @@ PRESETS: dict[str, ExperimentConfig] = {
             sector_sizes=("1",),
             variants=("AS+RS", "AS+RS+GECO"),
             source_sizes=sizes,
-            seeds=15,
-            source_steps=100_000,
             target_steps=50_000,
-            eval_interval=5_000,
-            eval_episodes=1,  # deterministic env and start: every greedy episode is the same
-            preset="office",
-            abstract_state_kind="rm_state",  # the labels do not tell the RM state here
+            train=TrainConfig(
+                algo=OFFICE,
+                num_seeds=15,
+                total_steps=100_000,
+                eval_interval=5_000,
+                eval_episodes=1,  # deterministic env and start: every greedy episode is the same
+                abstract_state_kind="rm_state",  # the labels do not tell the RM state here
+            ),
         )
         for space, sizes in (("tasks", (1, 3)), ("objects", (1, 5, 10)))
     },
@@ -74,33 +89,36 @@ PRESETS: dict[str, ExperimentConfig] = {
         sector_sizes=("whole",),
         variants=("AS+RS", "AS+RS+GECO"),
         source_sizes=(1, 2),
-        seeds=2,
-        source_steps=1_000,
         target_steps=500,
-        eval_interval=500,
-        eval_episodes=2,
+        train=TrainConfig(num_seeds=2, total_steps=1_000, eval_interval=500, eval_episodes=2),
     ),
+    "office-crm": LearningStudy(),
 }
 """The presets by name (see ``docs/experiments.md`` for what each reproduces)."""
 
 
-def quick(config: ExperimentConfig) -> ExperimentConfig:
+def quick(config: Study) -> Study:
     """A minutes-long version of ``config`` (see the module docstring)."""
+    if isinstance(config, LearningStudy):
+        return dataclasses.replace(config, train=dataclasses.replace(
+            config.train, num_seeds=min(config.train.num_seeds, 8),
+            total_steps=min(config.train.total_steps, 20_000)))  # fmt: skip
     sizes = sorted(set(config.source_sizes))
     sectors = config.sector_sizes
+    train = config.train
     return dataclasses.replace(
         config,
-        seeds=min(config.seeds, 4),
-        source_steps=min(config.source_steps, 20_000),
         target_steps=min(config.target_steps, 10_000),
-        eval_interval=min(config.eval_interval, 2_500),
-        eval_episodes=min(config.eval_episodes, 5),
         source_sizes=tuple(dict.fromkeys([sizes[0], sizes[-1]])),
         sector_sizes=tuple(dict.fromkeys([sectors[0], sectors[-1]])),
-    )
+        train=_train(config, num_seeds=min(train.num_seeds, 4),
+                total_steps=min(train.total_steps, 20_000),
+                eval_interval=min(train.eval_interval, 2_500),
+                eval_episodes=min(train.eval_episodes, 5)),
+    )  # fmt: skip
 
 
-def get_preset(name: str, quick_run: bool = False) -> ExperimentConfig:
+def get_preset(name: str, quick_run: bool = False) -> Study:
     """The named preset (its quick version with ``quick_run``); ValueError naming the
     presets otherwise."""
     if name not in PRESETS:

@@ -125,7 +125,9 @@ def run_unit(config: ExperimentConfig, store: ResultsStore, unit: Unit) -> None:
                    else _final(results, params_of))  # fmt: skip
         blobs = {"params": checkpoint.to_bytes(weights)}
         if config.carry_buffer:
-            buffer = jax.tree.map(lambda leaf: leaf[: config.seeds], _buffer(results.state))
+            buffer = jax.tree.map(
+                lambda leaf: leaf[: config.train.num_seeds], _buffer(results.state)
+            )
             blobs["buffer"] = checkpoint.to_bytes(buffer)
         store.save_unit(unit.name, store_rows(unit, results, False), extra_files=blobs)
         return
@@ -134,11 +136,11 @@ def run_unit(config: ExperimentConfig, store: ResultsStore, unit: Unit) -> None:
     if unit.phase == "transfer":
         source = unit.source().name
         params_of = runner.setup.algorithm.params
-        like = _like(runner, config.seeds, lambda state: params_of(state.agent))
+        like = _like(runner, config.train.num_seeds, lambda state: params_of(state.agent))
         params = checkpoint.from_bytes(like, store.load_blob(source, "params"))
         buffer = None
         if config.carry_buffer:
-            like = _like(runner, config.seeds, _buffer)
+            like = _like(runner, config.train.num_seeds, _buffer)
             buffer = checkpoint.from_bytes(like, store.load_blob(source, "buffer"))
         start = StartFrom(params, buffer)
     results = runner.run(train_config, start=start)

@@ -153,9 +153,16 @@ def read_table(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
     return [{key: _parse(value, key) for key, value in row.items()} for row in reader]
 
 
-def _differences(old: Mapping[str, Any], new: Mapping[str, Any]) -> list[str]:
-    return [key for key in sorted({*old, *new}) if (key in old) != (key in new)
-            or canonical_json(old.get(key)) != canonical_json(new.get(key))]  # fmt: skip
+def _differences(old: Mapping[str, Any], new: Mapping[str, Any], prefix: str = "") -> list[str]:
+    """The keys whose values differ, nested dicts' as dotted paths (``train.algo.gamma``)."""
+    keys = []
+    for key in sorted({*old, *new}):
+        a, b = old.get(key), new.get(key)
+        if isinstance(a, Mapping) and isinstance(b, Mapping):
+            keys += _differences(a, b, f"{prefix}{key}.")
+        elif (key in old) != (key in new) or canonical_json(a) != canonical_json(b):
+            keys.append(prefix + key)
+    return keys
 
 
 class ResultsStore:

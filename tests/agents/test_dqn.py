@@ -76,9 +76,11 @@ def test_default_preset_differs_from_paper_only_where_documented():
 
 
 def test_preset_lookup_and_error_names_allowed():
-    assert config.preset("paper") is PAPER and config.preset("default") is DEFAULT
-    with pytest.raises(ValueError, match="allowed: default, office, paper"):
-        config.preset("fast")
+    assert config.algo_preset("dqn-paper") is PAPER and config.algo_preset("dqn") is DEFAULT
+    assert config.algo_preset_name(dataclasses.replace(PAPER, gamma=0.99)) == "dqn-paper"
+    assert config.algo_preset_name(dataclasses.replace(PAPER, gamma=0.5)) is None
+    with pytest.raises(ValueError, match="allowed: dqn, dqn-paper, dqn-office, qlearning, pqn"):
+        config.algo_preset("fast")
 
 
 def test_every_config_field_has_a_docstring():

@@ -96,20 +96,13 @@ class PQN:
                         jnp.int32(0))  # fmt: skip
 
     def epsilon(self, step: jax.Array | int) -> jax.Array:
-        config = self.config
-        schedule = optax.linear_schedule(config.epsilon_start, config.epsilon_end,
-                                         config.epsilon_decay_steps)  # fmt: skip
-        return jnp.asarray(schedule(step))
+        return dqn.epsilon(self.config, step)
 
     def act(
         self, key: jax.Array, agent: PQNAgent, network: nn.Module, inputs: Inputs,
         step: jax.Array,
     ) -> jax.Array:  # fmt: skip
-        q = dqn.q_values(network, agent.params.q, inputs)
-        explore_key, action_key = jax.random.split(key)
-        random_action = jax.random.randint(action_key, q.shape[:-1], 0, q.shape[-1])
-        explore = jax.random.uniform(explore_key, q.shape[:-1]) < self.epsilon(step)
-        return jnp.where(explore, random_action, jnp.argmax(q, -1)).astype(jnp.int32)
+        return dqn.act(key, agent.params, network, inputs, step, self.config)
 
     def observe(self, agent: PQNAgent, experience: Transition) -> PQNAgent:
         rollout = jax.tree.map(

@@ -1,0 +1,210 @@
+"""Learning studies: several variants trained on one context set, compared by their learning
+curves (no transfer), the way the reward-machine literature reports Office results.
+
+:class:`LearningStudy` (the ``office-crm`` preset: tabular Q-learning plain, +RS, +CRM,
++CRM+RS on Office t1-t4 in turn, 60 seeds, 100,000 steps, gamma 0.9). Each variant is one unit
+of a results store (``source/<variant>/<sector>/n=<contexts>``: all seeds at once), so an
+interrupted study resumes. The score of one greedy evaluation of one context is its average
+reward per step divided by the optimal policy's (return / length over optimal return /
+optimal length; 0 when the episode is not rewarded); a seed's score at a step is the mean
+over the contexts. ``metrics.csv`` holds, per variant, the 25 / 50 / 75 % percentiles over
+seeds at every evaluation (``metric`` ``score``, statistic ``p25`` / ``p50`` / ``p75``, column
+``step``) and the first step at which the median reaches ``threshold`` (``steps_to_median``,
+empty when it never does); ``summary.md`` the table; ``rmgeco plot`` draws the bands.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections import defaultdict
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated, Any
+
+import numpy as np
+import tyro
+
+from rmgeco.agents.config import QLearningConfig
+from rmgeco.agents.mods import mod_fields, variant_name
+from rmgeco.agents.runner import Runner
+from rmgeco.agents.setup import make_setup
+from rmgeco.agents.train_config import TrainConfig
+from rmgeco.core.contexts import ContextSet
+from rmgeco.core.task import parse_resolution
+from rmgeco.experiments.config import sector_label
+from rmgeco.experiments.protocol import Unit, store_rows
+from rmgeco.experiments.store import ResultsStore
+from rmgeco.registry import get_context_space
+
+PERCENTILES = (25, 50, 75)
+OFFICE_PROTOCOL = TrainConfig(
+    algo=QLearningConfig(), num_seeds=60, total_steps=100_000, eval_interval=1_000,
+    eval_episodes=1, context_order="round_robin",
+)  # fmt: skip
+"""The published Office protocol (``reference/office-world-facts.md``): Q-learning's
+hyperparameters, tasks in turn, 1e5 steps, 60 seeds; one greedy episode per evaluation (the
+env and its start are deterministic)."""
+
+
+@dataclass(frozen=True)
+class LearningStudy:
+    """Variants trained side by side on one context set, compared by percentile curves."""
+
+    name: str = "office-crm"
+    """Study name."""
+    setting: str = "office"
+    """Task (its optimal step counts give the score; today: office)."""
+    context_space: str = "tasks"
+    """Context space the contexts are drawn from."""
+    num_contexts: int = 4
+    """Contexts trained on (office tasks: t1-t4)."""
+    context_seed: int = 0
+    """Seed of the context draw."""
+    sector_size: str = "1"
+    """RM resolution."""
+    variants: tuple[str, ...] = ("plain", "RS", "CRM", "CRM+RS")
+    """Modification sets, each 'plain' or names joined by '+'."""
+    threshold: float = 0.9
+    """The median score the study reports the first step of."""
+    train: Annotated[TrainConfig, tyro.conf.arg(name="")] = OFFICE_PROTOCOL
+    """Every variant's training configuration (the variants set the modifications)."""
+
+    def __post_init__(self) -> None:
+        if self.num_contexts < 1:
+            raise ValueError(f"num_contexts={self.num_contexts}: must be at least 1")
+        if not 0.0 < self.threshold <= 1.0:
+            raise ValueError(f"threshold={self.threshold}: a fraction in (0, 1]")
+        names = [variant_name(v) for v in self.variants]
+        if not names or len(set(names)) < len(names):
+            raise ValueError(f"variants {self.variants}: at least one, each once")
+        for variant in names:
+            self.train_config(variant)
+
+    def train_config(self, variant: str) -> TrainConfig:
+        """One variant's training configuration."""
+        return dataclasses.replace(self.train, **mod_fields(variant))
+
+    def contexts(self) -> ContextSet:
+        """The contexts every variant trains (and is evaluated) on."""
+        return get_context_space(self.context_space).sample(
+            self.setting, self.num_contexts, 0, self.context_seed,
+            parse_resolution(self.sector_size),
+        )  # fmt: skip
+
+    def units(self) -> list[Unit]:
+        """One unit per variant."""
+        return [Unit("source", variant_name(v), self.sector_size, self.num_contexts)
+                for v in self.variants]  # fmt: skip
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able (what the results store hashes), the algorithm's name included."""
+        return {**dataclasses.asdict(self), "train": self.train.to_dict()}
+
+
+def optimal_rates(contexts: ContextSet) -> np.ndarray:
+    """The optimal policy's average reward per step of each context, ``[num_contexts]``."""
+    if contexts.setting != "office":
+        raise ValueError(f"learning studies score by optimal steps, which only office has; "
+                         f"setting {contexts.setting!r}")  # fmt: skip
+    from rmgeco.envs.office.task import optimal_steps
+
+    rates = []
+    for i, context in enumerate(contexts.source):
+        steps = optimal_steps(context.params, context.machine)
+        if steps is None:
+            raise ValueError(f"context {i} cannot be solved: it has no optimal rate")
+        rates.append(1.0 / steps)  # Office rewards 1, once, at the end
+    return np.asarray(rates)
+
+
+def score_curves(rows: Iterable[Mapping[str, Any]], rates: np.ndarray) -> dict[str, Any]:
+    """``{variant: (steps [T], scores [S, T])}``: each seed's mean normalised reward per
+    step over the contexts (see the module docstring)."""
+    cells: dict[str, dict[tuple[int, int], list[float]]] = defaultdict(lambda: defaultdict(list))
+    for row in rows:
+        if row["context_set"] != "source":
+            continue
+        length = max(int(row["length"]), 1)
+        rate = float(row["return"]) / length if row["success"] else 0.0
+        cells[row["variant"]][(int(row["seed"]), int(row["step"]))].append(
+            rate / rates[int(row["context"])]
+        )
+    out = {}
+    for variant, table in cells.items():
+        seeds, steps = sorted({s for s, _ in table}), sorted({t for _, t in table})
+        scores = np.array([[np.mean(table[(s, t)]) for t in steps] for s in seeds])
+        out[variant] = (np.asarray(steps), scores)
+    return out
+
+
+def percentile_rows(curves: Mapping[str, Any], threshold: float) -> list[dict[str, Any]]:
+    """``metrics.csv`` rows: percentiles per step and the steps to the median threshold."""
+    rows: list[dict[str, Any]] = []
+    for variant, (steps, scores) in curves.items():
+        bands = np.percentile(scores, PERCENTILES, axis=0)
+        for step, values in zip(steps, bands.T, strict=True):
+            rows += [{"variant": variant, "metric": "score", "statistic": f"p{p}",
+                      "value": float(v), "step": int(step)}
+                     for p, v in zip(PERCENTILES, values, strict=True)]  # fmt: skip
+        reached = np.flatnonzero(bands[1] >= threshold)
+        first = int(steps[reached[0]]) if reached.size else None
+        rows.append({"variant": variant, "metric": "steps_to_median", "statistic": "value",
+                     "value": first, "step": None})  # fmt: skip
+    return rows
+
+
+def summary_markdown(study: LearningStudy, rows: Sequence[Mapping[str, Any]],
+                     seconds: float | None = None) -> str:  # fmt: skip
+    """The study's table: steps to the median threshold, and the percentiles along the way."""
+    by: dict[str, dict[tuple[str, Any], Any]] = defaultdict(dict)
+    for row in rows:
+        by[row["variant"]][(row["statistic"], row["step"])] = row["value"]
+    steps = sorted({r["step"] for r in rows if r["metric"] == "score"})
+    marks = [s for s in steps if s in {steps[len(steps) // 4], steps[len(steps) // 2], steps[-1]}]
+    head = " | ".join(f"p25 / p50 / p75 at {s:,}" for s in marks)
+    lines = [f"# {study.name}: learning curves", "",
+             f"{study.train.num_seeds} seeds, {study.train.algo.name}, {study.num_contexts} "
+             f"{study.setting} contexts ({study.context_space}), {study.train.context_order} "
+             "order; score: greedy average reward per step / the optimal policy's, mean over "
+             "contexts; percentiles over seeds.", "",
+             f"| variant | first step with median >= {study.threshold} | {head} |",
+             "| --- | --- |" + " --- |" * len(marks)]  # fmt: skip
+    for variant, values in by.items():
+        first = values.get(("value", None))
+        cells = [" / ".join(f"{values[(f'p{p}', s)]:.2f}" for p in PERCENTILES) for s in marks]
+        lines.append(f"| {variant} | {'never' if first is None else f'{first:,}'} | "
+                     + " | ".join(cells) + " |")  # fmt: skip
+    if seconds is not None:
+        lines += ["", f"Wall time: {seconds / 60:.1f} min."]
+    return "\n".join(lines) + "\n"
+
+
+def run_learning_study(
+    study: LearningStudy, out: Path, resume: bool = False,
+    report: Callable[[str], None] = print,
+) -> str:  # fmt: skip
+    """Run (or resume) ``study`` into ``out``; write and return its summary."""
+    contexts = study.contexts()
+    rates = optimal_rates(contexts)
+    store = ResultsStore.open(out, study.to_dict(), seeds=list(range(study.train.num_seeds)),
+                              context_sets={sector_label(study.sector_size): contexts.to_json()},
+                              resume=resume)  # fmt: skip
+    began = time.perf_counter()
+    units = study.units()
+    todo = [unit for unit in units if not store.is_done(unit.name)]
+    if len(todo) < len(units):
+        report(f"resuming: {len(units) - len(todo)} of {len(units)} runs already done")
+    for i, unit in enumerate(todo, 1):
+        report(f"[{i}/{len(todo)}] {unit.name}")
+        config = study.train_config(unit.variant)
+        setup, arrays, eval_sets = make_setup(config, contexts, ("source",))
+        results = Runner(setup, arrays, eval_sets).run(config)
+        store.save_unit(unit.name, store_rows(unit, results, False))
+    store.write_evals()
+    rows = percentile_rows(score_curves(store.read_evals(), rates), study.threshold)
+    store.write_metrics(rows)
+    text = summary_markdown(study, rows, time.perf_counter() - began)
+    store.write_summary(text)
+    return text

@@ -1,0 +1,68 @@
+"""Studies stored before the configuration layer nested the training config (rmgeco 0.1's
+flat ``ExperimentConfig``: ``seeds``, ``source_steps``, ``preset``, ...).
+
+Such a study's manifest holds the flat form. :func:`study_identity` gives the identity a
+study is opened with: the nested ``to_dict`` for new folders and new-style manifests; for an
+old folder the flat form these options would have had then, when they can be written in it
+(a DQN preset, the GNN and schedule fields the old form had) and equal it, so the old study
+resumes; otherwise a :class:`StoreError` that says what differs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+from typing import Any
+
+from rmgeco.agents.config import DEFAULT, OFFICE, PAPER
+from rmgeco.agents.train_config import TrainConfig
+from rmgeco.experiments.config import ExperimentConfig
+from rmgeco.experiments.store import MANIFEST, StoreError, canonical_json
+
+_OLD_PRESETS = {"default": DEFAULT, "paper": PAPER, "office": OFFICE}
+
+
+def flat_form(config: ExperimentConfig) -> dict[str, Any] | None:
+    """``config`` as the old flat config, or None where that form cannot hold it."""
+    train = config.train
+    preset = next((name for name, dqn in _OLD_PRESETS.items() if dqn == train.algo), None)
+    old_train = TrainConfig(
+        algo=train.algo, num_seeds=train.num_seeds, seed=train.seed,
+        total_steps=train.total_steps, eval_interval=train.eval_interval,
+        eval_episodes=train.eval_episodes, gnn_readout=train.gnn_readout,
+        abstract_state_kind=train.abstract_state_kind,
+    )  # fmt: skip
+    if preset is None or train != old_train:
+        return None
+    data = {f.name: getattr(config, f.name) for f in dataclasses.fields(config)}
+    del data["train"]
+    data |= {
+        "seeds": train.num_seeds, "seed": train.seed, "source_steps": train.total_steps,
+        "eval_interval": train.eval_interval, "eval_episodes": train.eval_episodes,
+        "preset": preset, "gnn_readout": train.gnn_readout,
+    }  # fmt: skip
+    if train.abstract_state_kind != "labels":  # the old form left it out at its default
+        data["abstract_state_kind"] = train.abstract_state_kind
+    return data
+
+
+def study_identity(config: ExperimentConfig, folder: Path) -> dict[str, Any]:
+    """The config dict to open ``folder``'s store with (see the module docstring)."""
+    try:
+        stored = json.loads((folder / MANIFEST).read_text())["config"]
+    except (FileNotFoundError, NotADirectoryError, KeyError, ValueError, TypeError):
+        return config.to_dict()  # no (readable) manifest: the store decides
+    if not isinstance(stored, dict) or "train" in stored:
+        return config.to_dict()
+    flat = flat_form(config)
+    same = flat is not None and canonical_json(flat) == canonical_json(stored)
+    if not same:
+        why = ("these options cannot be written in its form (only a DQN preset and the "
+               "fields the old form had)" if flat is None else "these options differ from it in "
+               + ", ".join(k for k in sorted({*flat, *stored})
+                           if canonical_json(flat.get(k)) != canonical_json(stored.get(k))))  # fmt: skip
+        raise StoreError(f"{folder} holds a study made before the training config was nested "
+                         f"(flat config: seeds, source_steps, preset); {why}; pass the options "
+                         "it was made with to resume it, or choose another --out")  # fmt: skip
+    return flat  # type: ignore[return-value]

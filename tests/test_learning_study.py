@@ -1,0 +1,112 @@
+"""Learning studies (the office-crm preset): scores, percentiles, the table, a tiny run; and
+the round-robin context order."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from rmgeco.agents.config import QLearningConfig
+from rmgeco.agents.episodes import new_episode, start_episodes
+from rmgeco.agents.setup import make_setup
+from rmgeco.agents.train_config import TrainConfig
+from rmgeco.cli import main
+from rmgeco.experiments.learning import (
+    LearningStudy,
+    optimal_rates,
+    percentile_rows,
+    score_curves,
+    summary_markdown,
+)
+from rmgeco.experiments.presets import get_preset
+from rmgeco.experiments.store import ResultsStore
+
+
+def _row(variant: str, seed: int, step: int, context: int, ret: float, length: int) -> dict:
+    return {"variant": variant, "seed": seed, "step": step, "context": context,
+            "context_set": "source", "return": ret, "success": ret > 0, "length": length}  # fmt: skip
+
+
+def test_scores_percentiles_and_the_first_step_of_the_median() -> None:
+    rates = np.array([1 / 10, 1 / 20])  # optimal steps 10 and 20
+    rows = [
+        # seed 0: at step 0 nothing; at 100 context 0 optimal, context 1 twice too long
+        _row("CRM", 0, 0, 0, 0.0, 1000), _row("CRM", 0, 0, 1, 0.0, 1000),
+        _row("CRM", 0, 100, 0, 1.0, 10), _row("CRM", 0, 100, 1, 1.0, 40),
+        # seed 1: optimal on both at step 100
+        _row("CRM", 1, 0, 0, 0.0, 1000), _row("CRM", 1, 0, 1, 0.0, 1000),
+        _row("CRM", 1, 100, 0, 1.0, 10), _row("CRM", 1, 100, 1, 1.0, 20),
+        {**_row("CRM", 1, 100, 1, 1.0, 20), "context_set": "target"},  # ignored
+    ]  # fmt: skip
+    steps, scores = score_curves(rows, rates)["CRM"]
+    assert steps.tolist() == [0, 100]
+    assert scores.tolist() == [[0.0, 0.75], [0.0, 1.0]]  # seed 0: (1 + 0.5) / 2
+    table = percentile_rows({"CRM": (steps, scores)}, threshold=0.8)
+    value = {(r["statistic"], r["step"]): r["value"] for r in table if r["metric"] == "score"}
+    assert value[("p50", 100)] == pytest.approx(0.875)
+    assert value[("p25", 100)] == pytest.approx(0.8125) and value[("p75", 0)] == 0.0
+    first = [r for r in table if r["metric"] == "steps_to_median"]
+    assert first == [{"variant": "CRM", "metric": "steps_to_median", "statistic": "value",
+                      "value": 100, "step": None}]  # fmt: skip
+    never = percentile_rows({"QL": (steps, scores * 0.5)}, threshold=0.9)
+    assert [r["value"] for r in never if r["metric"] == "steps_to_median"] == [None]
+    text = summary_markdown(LearningStudy(), never + table)
+    assert "| QL | never |" in text and "| CRM | 100 |" in text
+
+
+def test_the_office_crm_preset_is_the_published_protocol() -> None:
+    study = get_preset("office-crm")
+    assert isinstance(study, LearningStudy)
+    assert study.train.algo == QLearningConfig(learning_rate=0.1, gamma=0.9, epsilon=0.1,
+                                               q_init=2.0)  # fmt: skip
+    assert (study.train.num_seeds, study.train.total_steps) == (60, 100_000)
+    assert study.train.context_order == "round_robin"
+    assert [study.train_config(v).counterfactual for v in study.variants] == [
+        False, False, True, True]  # fmt: skip
+    contexts = study.contexts()
+    tasks = sorted(c.description["task"] for c in contexts.source)
+    assert tasks == ["t1", "t2", "t3", "t4"]
+    rates = dict(zip([c.description["task"] for c in contexts.source],
+                     optimal_rates(contexts), strict=True))  # fmt: skip
+    assert rates["t1"] == pytest.approx(1 / 15)
+    with pytest.raises(ValueError, match="each once"):
+        LearningStudy(variants=("CRM", "crm"))
+
+
+def test_round_robin_takes_the_contexts_in_turn() -> None:
+    study = get_preset("office-crm")
+    config = study.train_config("plain")
+    setup, arrays, _ = make_setup(config, study.contexts(), ("source",))
+    key = jax.random.key(0)
+    assert int(new_episode(setup, arrays, key)[2]) == 0
+    assert [int(new_episode(setup, arrays, key, jnp.int32(c))[2]) for c in range(4)] == [
+        1, 2, 3, 0]  # fmt: skip
+    going = new_episode(setup, arrays, key, jnp.int32(1))
+    kept = start_episodes(setup, arrays, going, jnp.bool_(False), key)
+    assert int(kept[2]) == 2
+    assert int(start_episodes(setup, arrays, going, jnp.bool_(True), key)[2]) == 3
+    uniform = TrainConfig(algo=QLearningConfig())
+    setup, arrays, _ = make_setup(uniform, study.contexts(), ("source",))
+    drawn = {int(new_episode(setup, arrays, jax.random.key(i), jnp.int32(0))[2])
+             for i in range(40)}  # fmt: skip
+    assert drawn == {0, 1, 2, 3}
+
+
+@pytest.mark.slow
+def test_office_crm_runs_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    out = tmp_path / "crm"
+    args = ["reproduce", "office-crm", "--quick", "--num-seeds", "2", "--total-steps", "2000",
+            "--out", str(out)]  # fmt: skip
+    assert main(args) == 0
+    assert "# office-crm: learning curves" in capsys.readouterr().out
+    metrics = ResultsStore.load(out).read_metrics()
+    firsts = {r["variant"] for r in metrics if r["metric"] == "steps_to_median"}
+    assert firsts == {"plain", "RS", "CRM", "RS+CRM"}
+    steps = sorted({r["step"] for r in metrics if r["metric"] == "score"})
+    assert steps == [0, 1000, 2000]
+    assert main([*args, "--resume"]) == 0
+    assert "resuming: 4 of 4 runs already done" in capsys.readouterr().out
