@@ -59,8 +59,9 @@ def _bench(args: list[str]) -> int:
 
         train_config = tyro.cli(
             TrainBenchConfig, args=rest, prog="rmgeco bench train",
-            description="Training throughput of plain DQN, AS+RS and AS+RS+GECO (paper "
-            "hyperparameters, GN 4x4, 10 obstacles contexts, 15 seeds) and the SB3 baseline; "
+            description="Training throughput of plain, AS+RS and AS+RS+GECO with DQN (paper "
+            "hyperparameters) and PQN (its defaults), GN 4x4, 10 obstacles contexts, 15 seeds, "
+            "and the SB3 baseline; "
             "--json prints one JSON object.",
         )  # fmt: skip
         result = run_train_bench(train_config)

@@ -67,3 +67,8 @@ def test_bench_reports_the_roof_of_each_variant():
     off = run_train_bench(dataclasses.replace(config, roofline=False))
     assert "roof_steps_per_s" not in off["variants"]["plain"] and off["matmul_peak_gflops"] is None
     assert "roof steps/s" in format_table(off)  # the header stays; the cells say "-"
+    pqn = off["pqn"]["plain"]
+    assert pqn["ratio_to_dqn"] == pytest.approx(
+        pqn["steps_per_s"] / off["variants"]["plain"]["steps_per_s"]
+    )
+    assert "pqn plain" in format_table(off)

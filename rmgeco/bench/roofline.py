@@ -33,16 +33,28 @@ def compiled_flops(fn: Callable[..., Any], *args: Any) -> float:
 
 
 def step_flops(setup: Setup, contexts: ContextArrays) -> dict[str, float]:
-    """FLOPs of one seed's acting step and DQN update, and per env step
-    (``acting + update / train_interval``, the paper's schedule of one update every
-    ``train_interval`` steps; episode starts are left out, they cost a few per cent)."""
+    """FLOPs of one seed's acting step and update, and per env step (``acting / envs +
+    update / update_period``: DQN updates every ``train_interval`` steps, PQN once per
+    rollout of ``num_envs`` envs; episode starts are left out, they cost a few per cent)."""
     unroll_threefry_on_cpu()  # as the Trainer compiles them (XLA counts a loop body once)
     state = jax.eval_shape(lambda key: init_state(setup, contexts, key), jax.random.key(0))
     stats = jax.eval_shape(ChunkStats.zeros)
     acting = compiled_flops(lambda s, st: env_step(setup, contexts, s, st), state, stats)
     update = compiled_flops(lambda s, st: learn(setup, contexts, s, st), state, stats)
-    per_step = acting + update / getattr(setup.config.algo, "train_interval", 1)
+    per_iteration = setup.algorithm.num_envs or 1  # env steps of one acting step
+    period = update_period(setup)
+    per_step = acting / per_iteration + update / period
     return {"acting_flops": acting, "update_flops": update, "flops_per_step": per_step}
+
+
+def update_period(setup: Setup, limit: int = 1_000_000) -> int:
+    """Env steps between updates: the first step (a multiple of the env steps per acting
+    step) at which the algorithm updates (DQN: train_interval; PQN: its rollout's size)."""
+    per_iteration = setup.algorithm.num_envs or 1
+    for step in range(per_iteration, limit, per_iteration):
+        if bool(setup.algorithm.is_update_step(jnp.int32(step))):
+            return step
+    raise ValueError(f"the algorithm does not update within {limit:,} steps")
 
 
 def matmul_peak_gflops(size: int = 1024, repeats: int = 10) -> float:

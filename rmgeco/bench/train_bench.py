@@ -1,4 +1,5 @@
-"""Training throughput: plain DQN, AS+RS and AS+RS+GECO, and the paper's SB3 stack beside them.
+"""Training throughput: plain, AS+RS and AS+RS+GECO with DQN and with PQN, and the paper's
+SB3 stack beside them.
 
 The task is the one of the issue and of the paper's Fig. 3: Grid Navigation on the 4x4 map,
 10 source contexts of the ``obstacles`` space, 1x1 sectors, the ``paper`` hyperparameters,
@@ -29,7 +30,7 @@ from typing import Any
 
 import jax
 
-from rmgeco.agents.config import PAPER
+from rmgeco.agents.config import PAPER, AlgoConfig, PQNConfig
 from rmgeco.agents.setup import make_setup
 from rmgeco.agents.train import Trainer, seed_keys
 from rmgeco.agents.train_config import TrainConfig
@@ -41,6 +42,8 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "AS+RS": {"abstract_state": True, "reward_shaping": True},
     "AS+RS+GECO": {"abstract_state": True, "reward_shaping": True, "geco": True},
 }
+ALGOS: dict[str, AlgoConfig] = {"dqn": PAPER, "pqn": PQNConfig()}
+"""The algorithms timed: DQN with the paper's hyperparameters, PQN with its defaults."""
 SB3_SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "sb3_baseline.py"
 
 
@@ -58,6 +61,8 @@ class TrainBenchConfig:
     """Source contexts of the obstacles space."""
     variants: tuple[str, ...] = tuple(VARIANTS)
     """Which of plain, AS+RS, AS+RS+GECO to time."""
+    algos: tuple[str, ...] = tuple(ALGOS)
+    """Which algorithms to time: dqn (the paper's DQN; the SB3 ratio is its) and pqn."""
     sb3_steps: int = 3_000
     """Steps of the SB3 baseline (0 skips it; it also needs the sb3 extra)."""
     sb3_threads: int = 1
@@ -76,15 +81,18 @@ class TrainBenchConfig:
         unknown = [v for v in self.variants if v not in VARIANTS]
         if unknown:
             raise ValueError(f"unknown variants {unknown}; allowed: {', '.join(VARIANTS)}")
+        unknown = [a for a in self.algos if a not in ALGOS]
+        if unknown or not self.algos:
+            raise ValueError(f"algos {self.algos}; allowed: one or more of {', '.join(ALGOS)}")
 
 
-def time_variant(config: TrainBenchConfig, name: str) -> dict[str, float]:
+def time_variant(config: TrainBenchConfig, name: str, algo: str = "dqn") -> dict[str, float]:
     """Compile seconds and aggregate env steps/s of one variant's training chunks."""
     contexts = get_context_space("obstacles").sample(
         "gn", config.num_source, 1, seed=config.seed, sector_size=1
     )
     train_config = TrainConfig(
-        algo=PAPER, num_seeds=config.seeds, eval_interval=config.chunk,
+        algo=ALGOS[algo], num_seeds=config.seeds, eval_interval=config.chunk,
         total_steps=config.steps + config.chunk, seed=config.seed, progress=False,
     )  # fmt: skip
     train_config = dataclasses.replace(train_config, **VARIANTS[name])
@@ -129,18 +137,25 @@ def sb3_baseline(config: TrainBenchConfig) -> dict[str, Any]:
 
 
 def run_train_bench(config: TrainBenchConfig) -> dict[str, Any]:
-    """Every variant, then the SB3 baseline and the ratios, as one JSON-ready dict."""
-    variants = {name: time_variant(config, name) for name in config.variants}
+    """Every algorithm's variants, then the SB3 baseline and the ratios, as one JSON-ready
+    dict: ``variants`` (DQN's, as before PQN was timed beside it) and ``pqn`` (with
+    ``ratio_to_dqn``, the same variant's DQN speed in this run)."""
+    timed = {algo: {name: time_variant(config, name, algo) for name in config.variants}
+             for algo in config.algos}  # fmt: skip
     peak = matmul_peak_gflops() if config.roofline else None
     if peak is not None:
-        for result in variants.values():
+        for result in (r for rows in timed.values() for r in rows.values()):
             result["roof_steps_per_s"] = peak * 1e9 / result["flops_per_step"]
     sb3 = sb3_baseline(config)
     if "steps_per_s" in sb3:
-        for result in variants.values():
+        for result in timed.get("dqn", {}).values():
             result["ratio_to_sb3"] = result["steps_per_s"] / sb3["steps_per_s"]
+    for name, result in timed.get("pqn", {}).items():
+        if "dqn" in timed:
+            result["ratio_to_dqn"] = result["steps_per_s"] / timed["dqn"][name]["steps_per_s"]
     return {
-        "variants": variants,
+        "variants": timed.get("dqn", {}),
+        "pqn": timed.get("pqn", {}),
         "sb3": sb3,
         "matmul_peak_gflops": peak,
         "devices": jax.local_device_count(),
@@ -148,21 +163,26 @@ def run_train_bench(config: TrainBenchConfig) -> dict[str, Any]:
         "jax_version": jax.__version__,
         "config": asdict(config),
         "dqn": dataclasses.asdict(PAPER),
+        "pqn_config": dataclasses.asdict(ALGOS["pqn"]),
     }
 
 
 def format_table(result: dict[str, Any]) -> str:
     """The result as a short text table."""
-    lines = [f"{'variant':<12} {'steps/s':>12} {'compile s':>10} {'x SB3':>8}"
+    lines = [f"{'variant':<16} {'steps/s':>12} {'compile s':>10} {'x SB3':>8} {'x DQN':>6}"
              f" {'MFLOP/step':>11} {'GFLOP/s':>8} {'roof steps/s':>13}"]  # fmt: skip
-    for name, row in result["variants"].items():
+    rows = [(f"dqn {name}", row) for name, row in result["variants"].items()]
+    rows += [(f"pqn {name}", row) for name, row in result.get("pqn", {}).items()]
+    for name, row in rows:
         ratio = f"{row['ratio_to_sb3']:.0f}" if "ratio_to_sb3" in row else "-"
+        to_dqn = f"{row['ratio_to_dqn']:.1f}" if "ratio_to_dqn" in row else "-"
         roof = ["-", "-", "-"]
         if "roof_steps_per_s" in row:
             roof = [f"{row['flops_per_step'] / 1e6:.2f}", f"{row['gflops_per_s']:.0f}",
                     f"{row['roof_steps_per_s']:,.0f}"]  # fmt: skip
         lines.append(
-            f"{name:<12} {row['steps_per_s']:>12,.0f} {row['compile_seconds']:>10.1f} {ratio:>8}"
+            f"{name:<16} {row['steps_per_s']:>12,.0f} {row['compile_seconds']:>10.1f} {ratio:>8}"
+            f" {to_dqn:>6}"
             f" {roof[0]:>11} {roof[1]:>8} {roof[2]:>13}"
         )
     if result.get("matmul_peak_gflops"):
