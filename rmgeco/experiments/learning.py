@@ -10,7 +10,9 @@ optimal length; 0 when the episode is not rewarded); a seed's score at a step is
 over the contexts. ``metrics.csv`` holds, per variant, the 25 / 50 / 75 % percentiles over
 seeds at every evaluation (``metric`` ``score``, statistic ``p25`` / ``p50`` / ``p75``, column
 ``step``) and the first step at which the median reaches ``threshold`` (``steps_to_median``,
-empty when it never does); ``summary.md`` the table; ``rmgeco plot`` draws the bands.
+empty when it never does); ``summary.md`` the table. ``rmgeco plot`` draws only the
+transfer layout (the mean return over the contexts, its right panel empty); the percentile
+bands are in ``metrics.csv``, not drawn yet.
 """
 
 from __future__ import annotations
@@ -105,14 +107,13 @@ class LearningStudy:
 
 def optimal_rates(contexts: ContextSet) -> np.ndarray:
     """The optimal policy's average reward per step of each context, ``[num_contexts]``."""
-    if contexts.setting != "office":
-        raise ValueError(f"learning studies score by optimal steps, which only office has; "
-                         f"setting {contexts.setting!r}")  # fmt: skip
-    from rmgeco.envs.office.task import optimal_steps
-
+    optimal_steps = getattr(contexts.task, "optimal_steps", None)
+    if optimal_steps is None:
+        raise ValueError(f"learning studies score by the task's optimal steps; task "
+                         f"{contexts.setting!r} has no `optimal_steps` (office has)")  # fmt: skip
     rates = []
     for i, context in enumerate(contexts.source):
-        steps = optimal_steps(context.params, context.machine)
+        steps = optimal_steps(context)
         if steps is None:
             raise ValueError(f"context {i} cannot be solved: it has no optimal rate")
         rates.append(1.0 / steps)  # Office rewards 1, once, at the end

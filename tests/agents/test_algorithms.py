@@ -137,7 +137,7 @@ def test_algorithms_are_made_from_their_configs_and_bad_ones_are_refused():
     with pytest.raises(ValueError, match="CRM is for dqn and qlearning"):
         TrainConfig(algo=PQNConfig(), counterfactual=True)
     with pytest.raises(ValueError, match="multiple of pqn's"):
-        TrainConfig(algo=PQNConfig(), eval_interval=1000, total_steps=1000)
+        TrainConfig(algo=PQNConfig(), eval_interval=1050, total_steps=1050)
     with pytest.raises(ValueError, match="must divide the rollout"):
         PQNConfig(num_envs=3, rollout_length=3, num_minibatches=2)
 

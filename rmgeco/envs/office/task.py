@@ -118,6 +118,11 @@ class OfficeTask:
         del info
         return rm_done & (rm_reward > 0)
 
+    def optimal_steps(self, context: Context) -> int | None:
+        """The fewest steps to the rewarding terminal (None: unreachable); learning studies
+        score the reward per step by it."""
+        return optimal_steps(context.params, context.machine)
+
     def return_bounds(self, context: Context) -> ReturnBounds:
         """Worst 0 (never rewarded); optimal 1 when the task can be done within the step
         limit (the optimal policy's undiscounted return), else 0."""
