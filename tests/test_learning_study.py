@@ -22,6 +22,11 @@ from rmgeco.experiments.learning import (
     score_curves,
     summary_markdown,
 )
+from rmgeco.experiments.learning_plot import (
+    is_learning_metrics,
+    learning_figure,
+    percentile_curves,
+)
 from rmgeco.experiments.presets import get_preset
 from rmgeco.experiments.store import ResultsStore
 
@@ -61,7 +66,7 @@ def test_scores_percentiles_and_the_first_step_of_the_median() -> None:
 def test_the_office_crm_preset_is_the_published_protocol() -> None:
     study = get_preset("office-crm")
     assert isinstance(study, LearningStudy)
-    assert study.train.algo == QLearningConfig(learning_rate=0.1, gamma=0.9, epsilon=0.1,
+    assert study.train.algo == QLearningConfig(learning_rate=0.5, gamma=0.9, epsilon=0.1,
                                                q_init=2.0)  # fmt: skip
     assert (study.train.num_seeds, study.train.total_steps) == (60, 100_000)
     assert study.train.context_order == "round_robin"
@@ -110,3 +115,25 @@ def test_office_crm_runs_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixtur
     assert steps == [0, 1000, 2000]
     assert main([*args, "--resume"]) == 0
     assert "resuming: 4 of 4 runs already done" in capsys.readouterr().out
+    assert main(["plot", str(out)]) == 0
+    drawn = sorted(p.name for p in (out / "plots").iterdir())
+    assert drawn == ["learning.pdf", "learning.png"]  # no transfer layout for a learning study
+
+
+def test_the_learning_figure_draws_median_lines_and_quartile_bands() -> None:
+    steps = np.array([0, 100, 200])
+    scores = np.array([[0.0, 0.5, 1.0], [0.0, 1.0, 1.0], [0.0, 0.0, 1.0], [0.0, 1.0, 1.0]])
+    rows = percentile_rows({"CRM": (steps, scores), "plain": (steps, scores * 0)}, 0.9)
+    assert is_learning_metrics(rows) and not is_learning_metrics(
+        [{"metric": "jumpstart", "statistic": "mean", "value": 1.0}])  # fmt: skip
+    curves = percentile_curves(rows)
+    assert curves["CRM"]["p50"] == [(0, 0.0), (100, 0.75), (200, 1.0)]
+    assert curves["CRM"]["p25"][1] == (100, 0.375)  # numpy's linear percentile of 0, .5, 1, 1
+    ax = learning_figure(rows, threshold=0.9).axes[0]
+    medians = {line.get_label(): list(line.get_ydata()) for line in ax.get_lines()}
+    assert medians["CRM (median >= 0.9 at 200)"] == [0.0, 0.75, 1.0]
+    assert medians["plain"] == [0.0, 0.0, 0.0]
+    band = ax.collections[0].get_paths()[0].vertices[:, 1]
+    assert band.min() == 0.0 and band.max() == 1.0  # p25 at 0 ... p75 at 1
+    with pytest.raises(ValueError, match="lacks the p75 rows"):
+        percentile_curves([r for r in rows if r["statistic"] != "p75"])

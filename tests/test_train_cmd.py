@@ -65,7 +65,7 @@ def test_train_runs_tabular_q_learning_with_crm_on_office(
     written = rows(out)
     assert len(written) == 3 * 2 * 2 and {r["set"] for r in written} == {"source"}
     summary = (out / "summary.json").read_text()
-    assert '"learning_rate": 0.1' in summary and '"counterfactual": true' in summary
+    assert '"learning_rate": 0.5' in summary and '"counterfactual": true' in summary
     assert '"name": "qlearning"' in summary
 
 

@@ -86,8 +86,11 @@ class QLearningConfig:
     discrete observation x context (task) x RM state, learnt one transition at a time."""
 
     name: ClassVar[str] = "qlearning"
-    learning_rate: float = 0.1
-    """Step size alpha of the update Q <- Q + alpha (target - Q)."""
+    learning_rate: float = 0.5
+    """Step size alpha of the update Q <- Q + alpha (target - Q). 0.5 is what the published
+    Office and Craft runs used (reward_machines' ``rl_agents/qlearning/defaults.py`` for grid
+    environments overrides the 0.1 in ``learn``'s signature); at 0.1 the optimistic initial
+    values take about five times as many visits to decay."""
     gamma: float = 0.9
     """Discount factor of the TD target."""
     epsilon: float = 0.1

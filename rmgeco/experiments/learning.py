@@ -10,9 +10,8 @@ optimal length; 0 when the episode is not rewarded); a seed's score at a step is
 over the contexts. ``metrics.csv`` holds, per variant, the 25 / 50 / 75 % percentiles over
 seeds at every evaluation (``metric`` ``score``, statistic ``p25`` / ``p50`` / ``p75``, column
 ``step``) and the first step at which the median reaches ``threshold`` (``steps_to_median``,
-empty when it never does); ``summary.md`` the table. ``rmgeco plot`` draws only the
-transfer layout (the mean return over the contexts, its right panel empty); the percentile
-bands are in ``metrics.csv``, not drawn yet.
+empty when it never does); ``summary.md`` the table; ``rmgeco plot FOLDER`` draws the
+median curves with their 25-75 % bands (:mod:`rmgeco.experiments.learning_plot`).
 """
 
 from __future__ import annotations

@@ -7,12 +7,14 @@ the mean over seeds of the mean return over contexts, with a 95 % percentile-boo
 over seeds. Encoding: colour by sector size when there are several, else by source-set size
 (the row axis is the other one); solid lines with GECO (or GECOUPT), dotted without. Metrics:
 jumpstart, time to threshold and transfer ratio from ``metrics.csv``, mean with its CI.
-No pyplot: figures are drawn with the Agg canvas and written atomically.
+A learning study (``office-crm``) gets its percentile curves instead
+(:mod:`rmgeco.experiments.learning_plot`): ``learning``. No pyplot: figures are drawn with the Agg canvas and written atomically.
 """
 
 from __future__ import annotations
 
 import io
+import json
 import os
 import re
 from collections import defaultdict
@@ -29,7 +31,8 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from rmgeco.atomic import write_bytes_atomic
-from rmgeco.experiments.store import EVALS, METRICS, read_table
+from rmgeco.experiments.learning_plot import is_learning_metrics, learning_figure
+from rmgeco.experiments.store import EVALS, MANIFEST, METRICS, read_table
 
 Row = Mapping[str, Any]
 SECTOR_COLOURS = {"whole": "tab:green", "2x2": "tab:blue", "1x1": "tab:red"}  # paper: 3/6/18
@@ -258,6 +261,15 @@ def _save(fig: Figure, path: Path, fmt: str) -> Path:
     return path
 
 
+def _threshold(folder: Path) -> float | None:
+    """A learning study's threshold, from its manifest (None when it names none)."""
+    try:
+        value = json.loads((folder / MANIFEST).read_text())["config"]["threshold"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    return float(value) if isinstance(value, int | float) else None
+
+
 def plot_store(
     folder: str | os.PathLike[str],
     out: str | os.PathLike[str] | None = None,
@@ -266,6 +278,7 @@ def plot_store(
 ) -> list[Path]:
     """Draw ``curves`` (and ``metrics``, if ``metrics.csv`` exists) of the store in ``folder``
     into ``out`` (default ``<folder>/plots``), once per format; returns the files written.
+    A learning study's folder gets ``learning`` (its percentile curves) instead.
     ``colour_by`` overrides the automatic colour axis (see :func:`encoding`)."""
     folder = Path(folder)
     if not (folder / EVALS).is_file():
@@ -275,9 +288,13 @@ def plot_store(
     if not evals:
         raise ValueError(f"{folder / EVALS} has no evaluation rows: nothing to plot")
     target = folder / "plots" if out is None else Path(out)
+    metrics = read_table(folder / METRICS) if (folder / METRICS).is_file() else None
+    if metrics is not None and is_learning_metrics(metrics):
+        figures = {"learning": learning_figure(metrics, _threshold(folder))}
+    else:
+        figures = {"curves": curves_figure(evals, colour_by)}
+        if metrics is not None:
+            figures["metrics"] = metrics_figure(metrics, evals, colour_by)
     target.mkdir(parents=True, exist_ok=True)
-    figures = {"curves": curves_figure(evals, colour_by)}
-    if (folder / METRICS).is_file():
-        figures["metrics"] = metrics_figure(read_table(folder / METRICS), evals, colour_by)
     return [_save(fig, target / f"{name}.{fmt}", fmt)
             for name, fig in figures.items() for fmt in formats]  # fmt: skip
