@@ -54,7 +54,7 @@ def test_matmul_peak_is_positive_and_finite():
 
 def test_bench_reports_the_roof_of_each_variant():
     config = TrainBenchConfig(
-        steps=100, chunk=100, seeds=2, num_source=2, variants=("plain",), sb3_steps=0
+        steps=200, chunk=200, seeds=2, num_source=2, variants=("plain",), sb3_steps=0
     )
     result = run_train_bench(config)
     row = result["variants"]["plain"]

@@ -112,14 +112,17 @@ class PQNConfig:
 
     name: ClassVar[str] = "pqn"
     learning_rate: float = 5e-4
-    """Adam step size."""
-    num_envs: int = 25
+    """Adam step size (at the start, with ``learning_rate_decay_steps``)."""
+    learning_rate_decay_steps: int = 0
+    """Env steps of the seed (all its envs) over which the step size falls linearly to 0,
+    as in the PQN paper (it then stays 0); 0 keeps it constant."""
+    num_envs: int = 50
     """Environments per seed, stepped side by side."""
     rollout_length: int = 4
     """Steps of every env between updates (the rollout holds num_envs x rollout_length)."""
     num_epochs: int = 2
     """Passes over each rollout."""
-    num_minibatches: int = 4
+    num_minibatches: int = 2
     """Minibatches per epoch (they divide the rollout)."""
     gamma: float = 0.99
     """Discount factor."""
@@ -149,6 +152,9 @@ class PQNConfig:
         for name in ("num_envs", "rollout_length", "num_epochs", "num_minibatches"):
             if getattr(self, name) < 1:
                 raise ValueError(f"pqn {name}={getattr(self, name)}: must be at least 1")
+        if self.learning_rate_decay_steps < 0:
+            raise ValueError(f"pqn learning_rate_decay_steps={self.learning_rate_decay_steps}: "
+                             "0 (constant) or a positive number of env steps")  # fmt: skip
         if (self.num_envs * self.rollout_length) % self.num_minibatches:
             raise ValueError(
                 f"pqn num_minibatches={self.num_minibatches} must divide the rollout's "

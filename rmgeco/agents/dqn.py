@@ -96,12 +96,15 @@ def _embedding_labels(params: Params) -> Params:
     )
 
 
-def optimizer(config: DQNConfig, freeze_embedding: bool = False) -> optax.GradientTransformation:
-    """Gradient clipping to ``max_grad_norm`` then Adam; the embedding's parameters get no
-    updates with ``freeze_embedding``."""
-    train = optax.chain(
-        optax.clip_by_global_norm(config.max_grad_norm), optax.adam(config.learning_rate)
-    )
+def optimizer(
+    config: DQNConfig | PQNConfig, freeze_embedding: bool = False,
+    learning_rate: float | optax.Schedule | None = None,
+) -> optax.GradientTransformation:  # fmt: skip
+    """Gradient clipping to ``max_grad_norm`` then Adam (at ``learning_rate``, a number or a
+    schedule over Adam steps; default ``config.learning_rate``); the embedding's parameters
+    get no updates with ``freeze_embedding``."""
+    rate = config.learning_rate if learning_rate is None else learning_rate
+    train = optax.chain(optax.clip_by_global_norm(config.max_grad_norm), optax.adam(rate))
     if not freeze_embedding:
         return train
     transforms = {"train": train, "frozen": optax.set_to_zero()}

@@ -14,7 +14,7 @@ import pytest
 
 from rmgeco import registry
 from rmgeco.agents.algorithms import make_algorithm
-from rmgeco.agents.algorithms.pqn import lambda_returns
+from rmgeco.agents.algorithms.pqn import lambda_returns, learning_rate_schedule
 from rmgeco.agents.algorithms.qlearning import observation_index
 from rmgeco.agents.buffer import Transition
 from rmgeco.agents.config import DEFAULT, PQNConfig, QLearningConfig
@@ -125,6 +125,18 @@ def test_lambda_returns_match_a_hand_computation():
     one_step = lambda_returns(reward, stop, done, next_max_q, gamma, 0.0)
     expected = reward + gamma * (1 - stop.astype(float)) * next_max_q
     np.testing.assert_allclose(one_step, expected, rtol=1e-6)
+
+
+def test_pqn_learning_rate_falls_linearly_to_zero_over_the_decay_steps():
+    assert learning_rate_schedule(PQNConfig(learning_rate=1e-3)) == 1e-3  # constant
+    # 100 env steps per rollout, 2 x 4 = 8 Adam steps each: 1,000 env steps are 80 Adam steps
+    config = PQNConfig(learning_rate=1e-3, learning_rate_decay_steps=1_000, num_envs=25,
+                       rollout_length=4, num_epochs=2, num_minibatches=4)  # fmt: skip
+    schedule = learning_rate_schedule(config)
+    assert callable(schedule)
+    assert [float(schedule(n)) for n in (0, 40, 80, 200)] == pytest.approx([1e-3, 5e-4, 0, 0])
+    with pytest.raises(ValueError, match="learning_rate_decay_steps=-1"):
+        PQNConfig(learning_rate_decay_steps=-1)
 
 
 def test_algorithms_are_made_from_their_configs_and_bad_ones_are_refused():

@@ -63,6 +63,17 @@ def lambda_returns(
     return returns
 
 
+def learning_rate_schedule(config: PQNConfig) -> float | optax.Schedule:
+    """The step size per Adam step: constant, or falling linearly to 0 over
+    ``learning_rate_decay_steps`` env steps (each rollout of ``num_envs x rollout_length``
+    env steps makes ``num_epochs x num_minibatches`` Adam steps)."""
+    if config.learning_rate_decay_steps == 0:
+        return config.learning_rate
+    per_rollout = config.num_epochs * config.num_minibatches
+    rollouts = -(-config.learning_rate_decay_steps // (config.num_envs * config.rollout_length))
+    return optax.linear_schedule(config.learning_rate, 0.0, rollouts * per_rollout)
+
+
 @dataclass(frozen=True)
 class PQN:
     """PQN: parallel envs, Q(lambda), LayerNorm, no replay buffer, no target network."""
@@ -81,7 +92,8 @@ class PQN:
                         layer_norm=config.layer_norm)  # fmt: skip
 
     def _optimizer(self) -> optax.GradientTransformation:
-        return dqn.optimizer(self.config, self.freeze_embedding)  # type: ignore[arg-type]
+        rate = learning_rate_schedule(self.config)
+        return dqn.optimizer(self.config, self.freeze_embedding, rate)
 
     def init(
         self, key: jax.Array, network: nn.Module, inputs: Inputs, example: Transition,
