@@ -168,7 +168,9 @@ def test_a_study_stored_in_the_flat_form_keeps_its_identity(tmp_path: Path) -> N
 
 
 def test_the_manifest_records_the_algorithm_and_its_config() -> None:
-    train = TrainConfig(algo=PQNConfig(lambda_=0.3, num_envs=25), total_steps=1000, eval_interval=500)
+    train = TrainConfig(
+        algo=PQNConfig(lambda_=0.3, num_envs=25), total_steps=1000, eval_interval=500
+    )
     data = dataclasses.replace(SMOKE, train=train).to_dict()
     assert data["train"]["algo"]["name"] == "pqn" and data["train"]["algo"]["lambda_"] == 0.3
     assert "seeds" not in data and data["train"]["num_seeds"] == 1
