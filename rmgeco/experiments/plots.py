@@ -7,8 +7,9 @@ the mean over seeds of the mean return over contexts, with a 95 % percentile-boo
 over seeds. Encoding: colour by sector size when there are several, else by source-set size
 (the row axis is the other one); solid lines with GECO (or GECOUPT), dotted without. Metrics:
 jumpstart, time to threshold and transfer ratio from ``metrics.csv``, mean with its CI.
-A learning study (``office-crm``) gets its percentile curves instead
-(:mod:`rmgeco.experiments.learning_plot`): ``learning``. No pyplot: figures are drawn with the Agg canvas and written atomically.
+A learning study (``office-crm``) gets its percentile curves instead, ``learning``
+(:mod:`rmgeco.experiments.learning_plot`). No pyplot: figures are drawn with the Agg canvas
+and written atomically.
 """
 
 from __future__ import annotations
