@@ -187,11 +187,21 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         return handlers[command](rest)
-    except (ValueError, KeyError) as error:
-        # Bad input gets its message, not a traceback.
-        message = error.args[0] if isinstance(error, KeyError) and error.args else error
-        print(f"rmgeco {command}: error: {message}", file=sys.stderr)
+    except (ValueError, KeyError, OSError) as error:
+        # Bad input (a value, a name, a file) gets one line and exit code 2; anything else
+        # is a bug and keeps its traceback.
+        print(f"rmgeco {command}: error: {input_error_message(error)}", file=sys.stderr)
         return 2
+
+
+def input_error_message(error: ValueError | KeyError | OSError) -> str:
+    """The one line the CLI prints for an expected error."""
+    if isinstance(error, KeyError):
+        return str(error.args[0]) if error.args else "unknown key"
+    if isinstance(error, OSError) and error.strerror:
+        where = f": {error.filename}" if error.filename is not None else ""
+        return f"{error.strerror}{where}"
+    return str(error)
 
 
 if __name__ == "__main__":

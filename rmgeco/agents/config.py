@@ -29,6 +29,8 @@ import dataclasses
 from dataclasses import dataclass
 from typing import ClassVar, Literal
 
+from rmgeco.agents.field_checks import check_fields
+
 EncoderKind = Literal["mlp", "cnn", "mixed"]
 LossKind = Literal["huber", "l2"]
 
@@ -79,6 +81,16 @@ class DQNConfig:
     encoder: EncoderKind = "mlp"
     """Observation encoder: 'mlp' (symbolic), 'cnn' (uint8 images) or 'mixed' (both)."""
 
+    def __post_init__(self) -> None:
+        check_fields(
+            self, "dqn", counts=("batch_size", "target_update_interval", "train_interval",
+                                 "buffer_size"),
+            nonnegative_counts=("epsilon_decay_steps", "learning_starts"),
+            fractions=("gamma", "epsilon_start", "epsilon_end"),
+            positive=("learning_rate", "max_grad_norm"), finite=("reward_scale",),
+            widths=("obs_hidden", "q_hidden"),
+        )  # fmt: skip
+
 
 @dataclass(frozen=True)
 class QLearningConfig:
@@ -102,6 +114,10 @@ class QLearningConfig:
     returns); with RS, ``TrainConfig.rm_reward_scale`` scales the RM's rewards instead."""
     bootstrap_on_truncation: bool = True
     """Bootstrap the TD target through truncation (timeouts); False treats them as terminal."""
+
+    def __post_init__(self) -> None:
+        check_fields(self, "qlearning", fractions=("learning_rate", "gamma", "epsilon"),
+                     finite=("q_init", "reward_scale"))  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -149,19 +165,18 @@ class PQNConfig:
     """LayerNorm after every hidden layer (PQN's stabiliser in place of a target network)."""
 
     def __post_init__(self) -> None:
-        for name in ("num_envs", "rollout_length", "num_epochs", "num_minibatches"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"pqn {name}={getattr(self, name)}: must be at least 1")
-        if self.learning_rate_decay_steps < 0:
-            raise ValueError(f"pqn learning_rate_decay_steps={self.learning_rate_decay_steps}: "
-                             "0 (constant) or a positive number of env steps")  # fmt: skip
+        check_fields(
+            self, "pqn", counts=("num_envs", "rollout_length", "num_epochs", "num_minibatches"),
+            nonnegative_counts=("learning_rate_decay_steps", "epsilon_decay_steps"),
+            fractions=("gamma", "lambda_", "epsilon_start", "epsilon_end"),
+            positive=("learning_rate", "max_grad_norm"), finite=("reward_scale",),
+            widths=("obs_hidden", "q_hidden"),
+        )  # fmt: skip
         if (self.num_envs * self.rollout_length) % self.num_minibatches:
             raise ValueError(
                 f"pqn num_minibatches={self.num_minibatches} must divide the rollout's "
                 f"num_envs x rollout_length = {self.num_envs * self.rollout_length} samples"
             )
-        if not 0.0 <= self.lambda_ <= 1.0:
-            raise ValueError(f"pqn lambda_={self.lambda_}: must be in [0, 1]")
 
 
 AlgoConfig = DQNConfig | QLearningConfig | PQNConfig

@@ -21,6 +21,7 @@ from typing import Annotated, Any, Literal, TypeVar
 import tyro
 
 from rmgeco.agents.config import DEFAULT, AlgoConfig, PQNConfig, QLearningConfig
+from rmgeco.agents.field_checks import check_fields
 
 AbstractStateKind = Literal["labels", "rm_state"]
 GraphFeatures = Literal["all", "paper"]
@@ -105,7 +106,21 @@ class TrainConfig:
     """Show a rich progress bar with steps/s and ETA."""
 
     def __post_init__(self) -> None:
-        if self.eval_interval < 1 or self.total_steps % self.eval_interval:
+        check_fields(
+            self, "train", counts=("total_steps", "eval_interval", "eval_episodes", "num_seeds",
+                                   "gnn_depth", "gnn_hidden", "gnn_heads"),
+            nonnegative_counts=("early_stopping_min_steps",),
+            fractions=("shaping_gamma",), finite=("rm_reward_scale",),
+        )  # fmt: skip
+        if not 0.0 <= self.gnn_dropout < 1.0:
+            raise ValueError(f"train gnn_dropout={self.gnn_dropout!r}: a number in [0, 1)")
+        if not isinstance(self.seed, int) or isinstance(self.seed, bool):
+            raise ValueError(f"train seed={self.seed!r}: a whole number")
+        patience = self.early_stopping_patience
+        if patience is not None and (not isinstance(patience, int) or patience < 1):
+            raise ValueError(f"train early_stopping_patience={patience!r}: None (no early "
+                             "stopping) or a number of evaluations, at least 1")  # fmt: skip
+        if self.total_steps % self.eval_interval:
             raise ValueError(
                 f"total_steps={self.total_steps} must be a positive multiple of "
                 f"eval_interval={self.eval_interval} (every chunk has the same length, so "
@@ -114,9 +129,6 @@ class TrainConfig:
         interval = self.checkpoint_interval
         if interval is not None and (interval < 1 or interval % self.eval_interval):
             raise ValueError(f"checkpoint_interval={interval}: a multiple of eval_interval")
-        for name in ("num_seeds", "eval_episodes", "gnn_depth", "gnn_hidden", "gnn_heads"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"{name}={getattr(self, name)}: must be at least 1")
         if self.geco_frozen and not self.geco:
             raise ValueError("geco_frozen needs geco=True (it freezes the GECO embedding)")
         if isinstance(self.algo, QLearningConfig) and self.geco:

@@ -1,6 +1,7 @@
 """``rmgeco train``: train one configuration on a drawn (or saved) context set, many seeds.
 
-Writes to ``--out``: ``contexts.json`` (the context set), ``eval.csv`` (one row per step,
+Writes to ``--out``: ``run.json`` (the command and its configuration, checked by
+``--resume``), ``contexts.json`` (the context set), ``eval.csv`` (one row per step,
 seed, context set and context: greedy return, success, length), ``train.csv`` (per chunk and
 seed: training episodes and update diagnostics), ``summary.json`` (config, timings, best
 steps), and checkpoints (``checkpoint/``) from which ``--resume`` continues bit for bit.
@@ -17,8 +18,10 @@ import tyro
 
 from rmgeco.agents.config import AlgoName, algo_preset
 from rmgeco.agents.mods import mod_fields, variant_name
-from rmgeco.agents.runner import Results, train
+from rmgeco.agents.runner import Results, run
+from rmgeco.agents.setup import make_setup
 from rmgeco.agents.train_config import TrainConfig
+from rmgeco.commands.run_folder import check_folder, start_folder
 from rmgeco.core.contexts import ContextSet
 from rmgeco.core.task import parse_resolution
 from rmgeco.registry import get_context_space
@@ -89,17 +92,14 @@ class TrainCommand:
 
 
 def run_train(command: TrainCommand) -> tuple[Results, str]:
-    """Train, write everything to ``command.out``, and return a short report."""
+    """Train, write everything to ``command.out``, and return a short report. Everything is
+    checked (options, contexts, the folder: :mod:`rmgeco.commands.run_folder`) before the
+    first file is written."""
     config, contexts = command.train_config(), command.context_set()
-    saved = command.out / "contexts.json"
-    if saved.exists() and command.resume:
-        if ContextSet.load(saved).to_json() != contexts.to_json():
-            raise ValueError(f"{saved} holds other contexts than these options draw")
-    elif (command.out / "eval.csv").exists() and not command.resume:
-        raise ValueError(f"{command.out} holds a finished run: pass --resume or another --out")
-    command.out.mkdir(parents=True, exist_ok=True)
-    contexts.save(saved)
-    results = train(config, contexts)
+    setup, source, sets = make_setup(config, contexts, ("source", "target"))
+    check_folder(command.out, config, contexts, command.resume)
+    start_folder(command.out, config, contexts)
+    results = run(setup, source, sets)
     results.save(command.out)
     final = max(row["step"] for row in results.eval_rows)
     report = [f"{variant_name(command.mods)} on {contexts.setting} / {contexts.space}: "

@@ -22,12 +22,20 @@ import jax.numpy as jnp
 import numpy as np
 
 from rmgeco.atomic import write_text_atomic
+from rmgeco.core.context_file import (
+    FORMAT,
+    MAX_TEXT_CHARS,
+    check_fields,
+    file_error,
+    located,
+    read_tree,
+)
+from rmgeco.core.context_file import ContextSetError as ContextSetError  # re-exported
 from rmgeco.rm.machine import RewardMachine
 
 if TYPE_CHECKING:
     from rmgeco.core.task import Resolution, Task
 
-FORMAT = "rmgeco.contexts/1"
 Which = Literal["source", "target"]
 Description = dict[str, Any]
 
@@ -107,14 +115,37 @@ class ContextSet:
         return _dumps(_encode(data)) + "\n"
 
     @classmethod
-    def from_json(cls, text: str) -> ContextSet:
-        data = _decode(json.loads(text))
-        if data.get("format") != FORMAT:
-            raise ValueError(f"not a context set: format {data.get('format')!r}, need {FORMAT!r}")
-        return make_set(
-            data["space"], data["setting"], data["sector_size"], int(data["seed"]),
-            data["options"], data["env_options"], data["source"], data["target"],
-        )  # fmt: skip
+    def from_json(cls, text: str | bytes, name: str = "context set") -> ContextSet:
+        """The set a :meth:`to_json` text holds; ``name`` (e.g. the file) heads each error.
+
+        Raises:
+            ContextSetError: for any text that is not a valid context set (not JSON, too deep,
+                NaN, a missing key, a field of the wrong type, a context the task refuses).
+        """
+        data = read_tree(text, name)
+        check_fields(data, name)
+        from rmgeco.registry import make_task
+
+        fields = {k: data[k] for k in ("options", "env_options", "source", "target")}
+        fields = _decode(fields)
+        try:
+            task = make_task(data["setting"], fields["env_options"], data["sector_size"])
+        except ValueError as error:  # a factory names the resolution when it is at fault
+            if "sector" in str(error):
+                problem = str(error).removeprefix("sector_size: ")
+                raise file_error(name, "sector_size", problem) from error
+            raise located(name, "env_options", fields["env_options"], error) from error
+        built = []
+        for which in ("source", "target"):
+            contexts = []
+            for i, description in enumerate(fields[which]):
+                try:
+                    contexts.append(task.context(description))
+                except ValueError as error:
+                    raise located(name, f"{which}[{i}]", description, error) from error
+            built.append(tuple(contexts))
+        return _assemble(task, data["space"], data["setting"], data["sector_size"], data["seed"],
+                         fields["options"], fields["env_options"], built)  # fmt: skip
 
     def save(self, path: str | Path) -> None:
         """Write atomically: a temporary file in the same folder, then a rename."""
@@ -122,7 +153,14 @@ class ContextSet:
 
     @classmethod
     def load(cls, path: str | Path) -> ContextSet:
-        return cls.from_json(Path(path).read_text())
+        """The set saved at ``path``: ContextSetError naming the file for a bad file, an
+        OSError naming it for a missing or unreadable one."""
+        path = Path(path)
+        size = path.stat().st_size
+        if size > MAX_TEXT_CHARS * 4:  # UTF-8: at most 4 bytes a character
+            raise file_error(str(path), "(file)", f"{size} bytes; allowed: at most "
+                         f"{MAX_TEXT_CHARS} characters")  # fmt: skip
+        return cls.from_json(path.read_bytes(), name=str(path))
 
 
 def make_set(
@@ -134,6 +172,13 @@ def make_set(
 
     task = make_task(setting, task_options, resolution)
     built = [tuple(task.context(d) for d in ds) for ds in (source, target)]
+    return _assemble(task, space, setting, resolution, seed, options, task_options, built)
+
+
+def _assemble(
+    task: Task, space: str, setting: str, resolution: Resolution, seed: int,
+    options: dict[str, Any], task_options: dict[str, Any], built: list[tuple[Context, ...]],
+) -> ContextSet:  # fmt: skip
     contexts = ContextSet(space, setting, resolution, seed, dict(options), dict(task_options),
                           built[0], built[1])  # fmt: skip
     contexts.__dict__["task"] = task  # the cached_property: the same task, not a second one

@@ -28,6 +28,32 @@ class Candidates:
     what: str
 
 
+def _at_least(value: object, low: int) -> bool:
+    """An int (Python or NumPy; bool is not one) of at least ``low``."""
+    return (
+        isinstance(value, int | np.integer) and not isinstance(value, bool) and bool(value >= low)
+    )
+
+
+def check_request(num_source: object, num_target: object, seed: object) -> None:
+    """ValueError unless ``num_source`` >= 1, ``num_target`` >= 0 and ``seed`` >= 0 are ints."""
+    if not (_at_least(num_source, 1) and _at_least(num_target, 0)):
+        raise ValueError(
+            f"num_source={num_source!r}, num_target={num_target!r}: need ints >= 1, >= 0"
+        )
+    if not _at_least(seed, 0):
+        raise ValueError(f"seed: {seed!r}; give an int >= 0")
+
+
+def max_draws(value: object, needed: int) -> int:
+    """The ``max_draws`` option: an int >= 1, or None for ``max(1000, 100 * needed)``."""
+    if value is None:
+        return max(1000, 100 * needed)
+    if not isinstance(value, int | np.integer) or not _at_least(value, 1):
+        raise ValueError(f"max_draws: {value!r}; give an int >= 1 (or leave it out)")
+    return int(value)
+
+
 def draw_distinct(
     rng: np.random.Generator, candidates: Candidates, needed: int, max_draws: int, space: str
 ) -> list[Description]:

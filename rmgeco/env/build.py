@@ -19,12 +19,12 @@ from rmgeco.env.config import (
     ObservationType,
     TaxiConfig,
 )
-from rmgeco.env.maps import FUEL_TYPES, MapArrays, parse_map, resolve_map
-from rmgeco.env.options import Cell, TaxiOptions
+from rmgeco.env.maps import FUEL_TYPES, MapArrays, MapError, parse_map, resolve_map
+from rmgeco.env.options import Cell, TaxiOptions, check_options
 
 
 def _per_taxi(name: str, value: Any, num_taxis: int) -> list[Any]:
-    if isinstance(value, list | tuple) and not (name == "field_of_view" and value is None):
+    if isinstance(value, list | tuple):
         if len(value) != num_taxis:
             raise ValueError(
                 f"{name}: got {len(value)} values for {num_taxis} taxis; give one value or one per taxi"
@@ -42,18 +42,10 @@ def _shared(name: str, value: Any, num_taxis: int) -> Any:
     return values[0]
 
 
-def _limit(name: str, values: list[float]) -> np.ndarray:
-    out = []
-    for v in values:
-        if v is None or v == math.inf:
-            out.append(UNLIMITED)
-        elif not math.isfinite(v) or v != int(v) or v < 1 or v >= UNLIMITED:
-            raise ValueError(
-                f"{name}: {v!r} is not allowed; give a positive whole number or math.inf"
-            )
-        else:
-            out.append(int(v))
-    return np.asarray(out, dtype=np.int32)
+def _limit(values: list[float | None]) -> np.ndarray:
+    """Checked limits (`check_options`) as int32; None and math.inf are unlimited."""
+    limits = [UNLIMITED if v is None or v == math.inf else int(v) for v in values]
+    return np.asarray(limits, dtype=np.int32)
 
 
 def _cells(name: str, cells: Sequence[Cell] | None, count: int, arrays: MapArrays) -> np.ndarray:
@@ -65,9 +57,7 @@ def _cells(name: str, cells: Sequence[Cell] | None, count: int, arrays: MapArray
         )
     out = np.full((count, 2), RANDOM_CELL, dtype=np.int32)
     num_rows, num_cols = arrays.shape
-    for k, cell in enumerate(cells):
-        if cell is not None and np.shape(cell) != (2,):
-            raise ValueError(f"{name}[{k}]: {cell!r} is not a cell; give (row, col) or None")
+    for k, cell in enumerate(cells):  # each None or two ints (`check_options`)
         if cell is None or tuple(cell) == (RANDOM_CELL, RANDOM_CELL):
             continue
         row, col = (int(v) for v in cell)
@@ -83,12 +73,7 @@ def _reward_rows(options: TaxiOptions) -> np.ndarray:
     default = PICKUP_ONLY_REWARDS if options.pickup_only else DEFAULT_REWARDS
     rows = []
     for table in _per_taxi("reward_table", options.reward_table, options.num_taxis):
-        merged = {**default, **(table or {})}
-        unknown = sorted(set(merged) - set(EVENT_NAMES))
-        if unknown:
-            raise ValueError(
-                f"reward_table: unknown event {unknown[0]!r}; events are: {', '.join(EVENT_NAMES)}"
-            )
+        merged = {**default, **(table or {})}  # known events, finite values: `check_options`
         rows.append([float(merged.get(name, 0.0)) for name in EVENT_NAMES])
     return np.asarray(rows, dtype=np.float32)
 
@@ -130,11 +115,6 @@ def _ranks(name: str, order: Sequence[int], num_passengers: int) -> np.ndarray:
 
 
 def _fuel_types(values: list[str]) -> np.ndarray:
-    for v in values:
-        if v not in FUEL_TYPES:
-            raise ValueError(
-                f"fuel_type: {v!r} is not a station type; allowed: {', '.join(FUEL_TYPES)}"
-            )
     return np.asarray([FUEL_TYPES[v] for v in values], dtype=np.int32)
 
 
@@ -143,11 +123,7 @@ def _static_config(
 ) -> TaxiConfig:
     t = options.num_taxis
     observation = _shared("observation_type", options.observation_type, t)
-    if observation not in {o.value for o in ObservationType}:
-        raise ValueError(f"observation_type: {observation!r}; allowed: symbolic, image, mixed")
     view = _shared("field_of_view", options.field_of_view, t)
-    if view is not None and (int(view) != view or view < 1):
-        raise ValueError(f"field_of_view: {view!r}; give a positive number of cells or None")
     can_collide = np.asarray(_per_taxi("can_collide", options.can_collide, t), dtype=bool)
     can_die = (
         (can_collide.sum() > 1)
@@ -186,20 +162,12 @@ def _static_config(
 
 
 def _check_counts(options: TaxiOptions, arrays: MapArrays) -> None:
-    for name, value in (
-        ("num_taxis", options.num_taxis),
-        ("num_passengers", options.num_passengers),
-    ):
-        if int(value) != value or value < 1:
-            raise ValueError(f"{name}: {value!r}; give a positive whole number")
     free = len(arrays.free_cells)
     needed = max(options.num_taxis, options.num_passengers + (0 if options.pickup_only else 1))
     if needed > free:
         raise ValueError(
             f"num_taxis={options.num_taxis}, num_passengers={options.num_passengers}: the map has {free} free cells, too few for {options.num_taxis} taxis and {options.num_passengers} passengers"
         )
-    if options.cell_pixels < 4:
-        raise ValueError(f"cell_pixels: {options.cell_pixels}; give at least 4")
 
 
 def _check_pins(name: str, cells: np.ndarray, distinct: bool) -> None:
@@ -210,15 +178,28 @@ def _check_pins(name: str, cells: np.ndarray, distinct: bool) -> None:
         )
 
 
+def domain_arrays(domain_map: Any) -> MapArrays:
+    """The parsed ``domain_map`` option (a name or rows); MapError naming the option."""
+    try:
+        return parse_map(resolve_map(domain_map))
+    except MapError as error:
+        raise MapError(f"domain_map: {error}") from None
+
+
 def build(options: TaxiOptions) -> tuple[TaxiConfig, EnvParams]:
-    """Validate the options; return the static config and the params of one context."""
-    arrays = parse_map(resolve_map(options.domain_map))
+    """Validate the options; return the static config and the params of one context.
+
+    Raises ValueError (MapError for the map) naming the option, the bad value and what is
+    allowed.
+    """
+    check_options(options)
+    arrays = domain_arrays(options.domain_map)
     _check_counts(options, arrays)
     t, p = options.num_taxis, options.num_passengers
     limits = {
-        "steps": _limit("max_steps", _per_taxi("max_steps", options.max_steps, t)),
-        "capacity": _limit("max_capacity", _per_taxi("max_capacity", options.max_capacity, t)),
-        "fuel": _limit("max_fuel", _per_taxi("max_fuel", options.max_fuel, t)),
+        "steps": _limit(_per_taxi("max_steps", options.max_steps, t)),
+        "capacity": _limit(_per_taxi("max_capacity", options.max_capacity, t)),
+        "fuel": _limit(_per_taxi("max_fuel", options.max_fuel, t)),
     }
     config = _static_config(options, arrays, limits)
     can_collide = np.asarray(_per_taxi("can_collide", options.can_collide, t), dtype=bool)

@@ -11,6 +11,7 @@ Vertical moves are never walled: only the border and ``X`` cells stop them. Grid
 from __future__ import annotations
 
 import json
+import reprlib
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cache
@@ -22,6 +23,12 @@ CELL_CHARS = {" ": "free", "X": "blocked", "F": "fuel station F", "G": "fuel sta
 SEPARATOR_CHARS = {":": "open", "|": "wall"}
 NO_STATION, STATION_F, STATION_G = 0, 1, 2
 FUEL_TYPES = {"F": STATION_F, "G": STATION_G}
+MAX_ROWS = 100
+"""Most grid rows a map may have (the built-in maps have at most 10)."""
+MAX_COLS = 100
+"""Most grid columns a map may have (the built-in maps have at most 18)."""
+# A map text of more characters cannot fit the limits: refused before it is split.
+MAX_TEXT_CHARS = (MAX_ROWS + 2) * (2 * MAX_COLS + 2)
 
 
 class MapError(ValueError):
@@ -65,14 +72,45 @@ def _check_border(line: str, row: int) -> None:
             raise _fail(row, col, char, f"unexpected {where}", allowed)
 
 
+def _rows(lines: object) -> list[str]:
+    """The rows of a map given as one string or a list / tuple of strings (MapError else)."""
+    if isinstance(lines, str):
+        text = lines.strip("\n")
+        if len(text) > MAX_TEXT_CHARS:
+            raise MapError(
+                f"the map text has {len(text)} characters; a map of at most {MAX_ROWS} x "
+                f"{MAX_COLS} cells has at most {MAX_TEXT_CHARS}"
+            )
+        lines = text.split("\n")
+    elif not isinstance(lines, list | tuple):
+        raise MapError(
+            f"a map is a string or a list of row strings; got {type(lines).__name__} "
+            f"{reprlib.repr(lines)}"
+        )
+    if len(lines) > MAX_ROWS + 2:
+        raise MapError(
+            f"the map has {len(lines)} rows; allowed: at most {MAX_ROWS} grid rows plus the "
+            "two borders"
+        )
+    for index, line in enumerate(lines):
+        if not isinstance(line, str):
+            raise MapError(
+                f"map row {index}: got {type(line).__name__} {reprlib.repr(line)}; every row "
+                "must be a string"
+            )
+    return list(lines)
+
+
 def parse_map(lines: Sequence[str] | str) -> MapArrays:
     """Parse and validate an ASCII map (a list of rows, or one string with newlines).
 
     Raises:
-        MapError: naming the row, column and character at fault and what is allowed there
-            (ragged rows, unknown characters, missing borders, a map with no free cell).
+        MapError: for any input that is not a valid map, naming the row, column and
+            character at fault and what is allowed there (ragged rows, unknown characters,
+            missing borders, a map with no free cell, a row that is not a string, a map of
+            more than ``MAX_ROWS`` x ``MAX_COLS`` cells).
     """
-    rows = lines.strip("\n").split("\n") if isinstance(lines, str) else list(lines)
+    rows = _rows(lines)
     if len(rows) < 3:
         raise MapError(
             f"a map needs a top border, at least one row and a bottom border; got {len(rows)} rows"
@@ -89,6 +127,11 @@ def parse_map(lines: Sequence[str] | str) -> MapArrays:
             )
     if width % 2 == 0:
         raise MapError(f"map rows have {width} characters; a map of C cells has 2 * C + 1")
+    if width > 2 * MAX_COLS + 1:
+        raise MapError(
+            f"map rows have {width} characters, {(width - 1) // 2} cells; allowed: at most "
+            f"{MAX_COLS} cells ({2 * MAX_COLS + 1} characters)"
+        )
     _check_border(rows[0], 0)
     _check_border(rows[-1], len(rows) - 1)
     num_rows, num_cols = len(rows) - 2, (width - 1) // 2
@@ -163,9 +206,9 @@ def named_map(name: str) -> list[str]:
 
 
 def resolve_map(domain_map: str | Sequence[str]) -> list[str]:
-    """A map given by name or as rows -> its rows."""
+    """A map given by name or as rows -> its rows (MapError for an unknown name)."""
     if isinstance(domain_map, str) and "\n" not in domain_map:
+        if domain_map not in _named_maps():
+            raise MapError(f"unknown map {domain_map!r}; known maps: {', '.join(map_names())}")
         return named_map(domain_map)
-    if isinstance(domain_map, str):
-        return domain_map.strip("\n").split("\n")
-    return list(domain_map)
+    return _rows(domain_map)

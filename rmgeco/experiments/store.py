@@ -153,13 +153,13 @@ def read_table(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
     return [{key: _parse(value, key) for key, value in row.items()} for row in reader]
 
 
-def _differences(old: Mapping[str, Any], new: Mapping[str, Any], prefix: str = "") -> list[str]:
+def differences(old: Mapping[str, Any], new: Mapping[str, Any], prefix: str = "") -> list[str]:
     """The keys whose values differ, nested dicts' as dotted paths (``train.algo.gamma``)."""
     keys = []
     for key in sorted({*old, *new}):
         a, b = old.get(key), new.get(key)
         if isinstance(a, Mapping) and isinstance(b, Mapping):
-            keys += _differences(a, b, f"{prefix}{key}.")
+            keys += differences(a, b, f"{prefix}{key}.")
         elif (key in old) != (key in new) or canonical_json(a) != canonical_json(b):
             keys.append(prefix + key)
     return keys
@@ -221,7 +221,7 @@ class ResultsStore:
 
     def _check(self, config: dict[str, Any], digest: str, others: dict[str, Any]) -> None:
         if digest != self.manifest["config_hash"]:
-            keys = _differences(self.manifest["config"], config)
+            keys = differences(self.manifest["config"], config)
             problem = f"config keys that differ: {', '.join(keys)}"
         else:
             keys = [key for key, value in others.items()

@@ -16,8 +16,8 @@ from typing import Any
 import numpy as np
 
 from rmgeco.core.contexts import Context, ContextSet, make_set
-from rmgeco.core.sampling import draw_distinct
-from rmgeco.env.options import TaxiOptions
+from rmgeco.core.sampling import check_request, draw_distinct, max_draws
+from rmgeco.env.options import TaxiOptions, check_options
 from rmgeco.tasks import draws as walls
 from rmgeco.tasks.sectors import SectorSize
 from rmgeco.tasks.settings import SETTINGS, TaskSetting, get_setting
@@ -92,15 +92,18 @@ class ContextSpace:
             raise ValueError(f"{self.name}: draws Multi-Taxi contexts; setting {setting!r}, "
                              f"allowed: {', '.join(SETTINGS)}")  # fmt: skip
         setting = get_setting(setting).name
-        if num_source < 1 or num_target < 0:
-            raise ValueError(f"num_source={num_source}, num_target={num_target}: need >= 1, >= 0")
+        check_request(num_source, num_target, seed)
         space_opts, overrides = self._split(options)
-        rng = np.random.default_rng(seed)
-        env_options = self.env_options(setting, space_opts.get("observe_entities"), **overrides)
-        candidates, env_options = self._candidates(rng, env_options, space_opts)
         needed = num_source + num_target
-        max_draws = space_opts.get("max_draws") or max(1000, 100 * needed)
-        found = draw_distinct(rng, candidates, needed, int(max_draws), self.name)
+        draws = max_draws(space_opts.get("max_draws"), needed)
+        observe = space_opts.get("observe_entities")
+        if observe is not None and not isinstance(observe, bool):
+            raise ValueError(f"observe_entities: {observe!r}; give True, False or None")
+        rng = np.random.default_rng(seed)
+        env_options = self.env_options(setting, observe, **overrides)
+        check_options(TaxiOptions(**env_options))  # before the draws read them
+        candidates, env_options = self._candidates(rng, env_options, space_opts)
+        found = draw_distinct(rng, candidates, needed, draws, self.name)
         return make_set(self.name, setting, sector_size, int(seed), dict(options), env_options,
                         found[num_target:], found[:num_target])  # fmt: skip
 

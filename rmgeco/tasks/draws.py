@@ -24,8 +24,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from rmgeco.core.sampling import Candidates
+from rmgeco.env.build import domain_arrays
 from rmgeco.env.config import EnvParams
-from rmgeco.env.maps import MapArrays, format_map, parse_map, resolve_map
+from rmgeco.env.maps import MapArrays, format_map, parse_map
 from rmgeco.env.multi_taxi import make_env
 from rmgeco.env.navigation import move_table
 from rmgeco.env.options import TaxiOptions
@@ -215,7 +216,7 @@ def _with_walls_of(params: EnvParams, arrays: MapArrays) -> EnvParams:
 
 
 def _base_map(env_options: dict[str, Any]) -> MapArrays:
-    return parse_map(resolve_map(env_options.get("domain_map", TaxiOptions.domain_map)))
+    return domain_arrays(env_options.get("domain_map", TaxiOptions.domain_map))
 
 
 def obstacle_candidates(

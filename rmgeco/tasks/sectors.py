@@ -20,12 +20,15 @@ import jax.numpy as jnp
 import numpy as np
 
 from rmgeco.env.config import EnvParams
+from rmgeco.env.maps import MAX_COLS, MAX_ROWS
 from rmgeco.env.navigation import move_table
 
 SectorSize = int | str | None
 """An int s (sectors of s x s cells), or None / ``"whole"`` (the whole map is one sector)."""
 
 Cell = tuple[int, int]
+MAX_SECTOR_SIZE = max(MAX_ROWS, MAX_COLS)
+"""Largest sector side: a larger one holds any allowed map in one sector, as ``"whole"``."""
 
 
 def normalize_sector_size(sector_size: SectorSize) -> int | None:
@@ -36,8 +39,10 @@ def normalize_sector_size(sector_size: SectorSize) -> int | None:
         raise ValueError(
             f"sector_size: {sector_size!r}; give a positive int (cells per sector side), None or 'whole'"
         )
-    if sector_size < 1:
-        raise ValueError(f"sector_size: {sector_size}; it must be at least 1")
+    if not 1 <= sector_size <= MAX_SECTOR_SIZE:
+        raise ValueError(
+            f"sector_size: {sector_size}; allowed: 1 to {MAX_SECTOR_SIZE} (the largest map side)"
+        )
     return int(sector_size)
 
 

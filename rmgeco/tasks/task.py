@@ -97,6 +97,11 @@ class TaxiTask:
 
     def context(self, description: Mapping[str, Any]) -> Context:
         """The context of these env options plus ``description``: params and sector RM."""
+        unknown = sorted(set(description) - OPTION_NAMES)
+        if unknown:
+            raise ValueError(f"{self.name} context: unknown key(s) "
+                             f"{', '.join(map(repr, unknown))}; allowed: the fields of "
+                             "rmgeco.env.options.TaxiOptions")  # fmt: skip
         taxi, params = make_env(**{**self.options, **description})
         if taxi.config != self.env.taxi.config:
             raise ValueError(f"context {dict(description)} changes the static env config")

@@ -180,7 +180,7 @@ def test_differing_observation_types_and_fields_of_view_raise() -> None:
     ("kwargs", "pattern"),
     [
         ({"fuel_type": "H"}, r"fuel_type: 'H' .*allowed: F, G"),
-        ({"num_taxis": 2, "fuel_type": ["F", "g"]}, r"fuel_type: 'g'"),
+        ({"num_taxis": 2, "fuel_type": ["F", "g"]}, r"fuel_type\[1\]: 'g'"),
         ({"observation_type": "pixels"}, r"observation_type: 'pixels'.*symbolic, image, mixed"),
         ({"max_steps": 0}, r"max_steps: 0 is not allowed"),
         ({"max_steps": -1}, r"max_steps: -1 is not allowed"),

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numbers
+import reprlib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -23,7 +25,30 @@ from rmgeco.envs.office.render import render_ansi, render_rgb
 
 NO_OBJECT = -1
 """``object_grid`` entry of a cell without an object."""
+MAX_STEPS = 2**30
+"""Largest ``max_steps`` (int32-safe with headroom: ``time`` counts up to it)."""
 Cell = tuple[int, int] | Sequence[int]
+
+
+_show = reprlib.repr  # a bad value in a message, cut short
+
+
+def _is_int(value: object) -> bool:
+    return isinstance(value, numbers.Integral) and not isinstance(value, bool)
+
+
+def check_max_steps(max_steps: object) -> int:
+    """``max_steps`` as an int; ValueError unless an int from 1 to ``MAX_STEPS``."""
+    if (
+        isinstance(max_steps, bool)
+        or not isinstance(max_steps, int | np.integer)
+        or not (1 <= max_steps <= MAX_STEPS)
+    ):
+        raise ValueError(
+            f"max_steps: {_show(max_steps)}; give a positive number of steps, an int from 1 to "
+            f"{MAX_STEPS}"
+        )
+    return int(max_steps)
 
 
 class OfficeParams(flax.struct.PyTreeNode):
@@ -44,10 +69,14 @@ class OfficeState(flax.struct.PyTreeNode):
     """int32 scalar: steps taken since the reset."""
 
 
-def _cell(letter: str, cell: Cell) -> tuple[int, int]:
-    if len(cell) != 2:
-        raise ValueError(f"object {letter!r}: cell {tuple(cell)!r} is not an (x, y) pair")
-    x, y = int(cell[0]), int(cell[1])
+def _cell(letter: str, cell: object) -> tuple[int, int]:
+    values = list(cell) if isinstance(cell, list | tuple | np.ndarray) else None
+    if values is None or len(values) != 2 or not all(_is_int(v) for v in values):
+        shown = tuple(cell) if isinstance(cell, list | tuple) else cell
+        raise ValueError(
+            f"object {letter!r}: cell {_show(shown)} is not an (x, y) pair; give two ints"
+        )
+    x, y = int(values[0]), int(values[1])
     if not (0 <= x < WIDTH and 0 <= y < HEIGHT):
         raise ValueError(
             f"object {letter!r}: cell ({x}, {y}) is outside the grid; "
@@ -60,10 +89,16 @@ def _cell(letter: str, cell: Cell) -> tuple[int, int]:
 
 def object_grid(objects: Mapping[str, Sequence[Cell]]) -> np.ndarray:
     """int32[WIDTH, HEIGHT] of proposition indices from letter -> cells (ValueError if bad)."""
+    if not isinstance(objects, Mapping):
+        raise ValueError(
+            f"objects: {_show(objects)}; give a mapping letter -> list of (x, y) cells"
+        )
     grid = np.full((WIDTH, HEIGHT), NO_OBJECT, dtype=np.int32)
     for letter, cells in objects.items():
-        if letter not in PROPOSITIONS:
+        if not isinstance(letter, str) or letter not in PROPOSITIONS:
             raise ValueError(f"unknown object {letter!r}; allowed: {', '.join(PROPOSITIONS)}")
+        if not isinstance(cells, list | tuple):
+            raise ValueError(f"object {letter!r}: {_show(cells)}; give a list of (x, y) cells")
         for raw in cells:
             x, y = _cell(letter, raw)
             if grid[x, y] != NO_OBJECT:
@@ -81,12 +116,9 @@ def office_params(
 
     >>> params = office_params({"f": [(8, 2)], "g": [(4, 4)]}, max_steps=200)
     """
-    if int(max_steps) < 1:
-        raise ValueError(f"max_steps: {max_steps}; give a positive number")
+    steps = check_max_steps(max_steps)
     grid = object_grid(DEFAULT_OBJECTS if objects is None else objects)
-    return OfficeParams(
-        object_grid=jnp.asarray(grid), max_steps=jnp.asarray(max_steps, dtype=jnp.int32)
-    )
+    return OfficeParams(object_grid=jnp.asarray(grid), max_steps=jnp.asarray(steps, jnp.int32))
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,13 @@ from typing import Any
 import numpy as np
 
 from rmgeco.core.contexts import ContextSet, make_set
-from rmgeco.core.sampling import Candidates, Description, draw_distinct
+from rmgeco.core.sampling import (
+    Candidates,
+    Description,
+    check_request,
+    draw_distinct,
+    max_draws,
+)
 from rmgeco.core.task import Resolution
 from rmgeco.envs.office.grid import DEFAULT_OBJECTS, HEIGHT, START, WIDTH
 from rmgeco.envs.office.task import TASKS, OfficeTask, office_task, optimal_steps
@@ -54,17 +60,16 @@ class _OfficeSpace:
         if setting != "office":
             raise ValueError(f"{self.name}: draws Office contexts; setting {setting!r}, "
                              "allowed: office")  # fmt: skip
-        if num_source < 1 or num_target < 0:
-            raise ValueError(f"num_source={num_source}, num_target={num_target}: need >= 1, >= 0")
+        check_request(num_source, num_target, seed)
         if self.drawn in options:
             raise ValueError(f"{self.name}: option {self.drawn!r} is what this space draws; "
                              "leave it out")  # fmt: skip
         recorded, needed = dict(options), num_source + num_target
-        max_draws = int(options.pop("max_draws", None) or max(1000, 100 * needed))
+        draws = max_draws(options.pop("max_draws", None), needed)
         options = self.defaults() | options
         task = office_task(options, sector_size)  # names a bad option before drawing
         candidates = self.candidates(task, int(options.get("max_steps", 1000)))
-        found = draw_distinct(np.random.default_rng(seed), candidates, needed, max_draws, self.name)
+        found = draw_distinct(np.random.default_rng(seed), candidates, needed, draws, self.name)
         return make_set(self.name, setting, sector_size, int(seed), recorded, options,
                         found[num_target:], found[:num_target])  # fmt: skip
 

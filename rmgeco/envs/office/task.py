@@ -27,7 +27,14 @@ import numpy as np
 
 from rmgeco.core.contexts import Context
 from rmgeco.core.task import Resolution, ReturnBounds
-from rmgeco.envs.office.env import NO_OBJECT, Office, OfficeParams, office_params
+from rmgeco.envs.office.env import (
+    NO_OBJECT,
+    Office,
+    OfficeParams,
+    check_max_steps,
+    object_grid,
+    office_params,
+)
 from rmgeco.envs.office.grid import NEXT_CELL, PROPOSITIONS, START
 from rmgeco.rm.falloff import with_failure_terminal
 from rmgeco.rm.io import read_text
@@ -39,12 +46,16 @@ OPTIONS = frozenset({"task", "max_steps", "objects"})
 DESCRIPTION_KEYS = frozenset({"task", "objects"})
 
 
-@functools.cache
 def task_machine(name: str) -> RewardMachine:
     """The machine of task ``name`` (t1-t4): the shipped file, the Office alphabet, and the
     explicit failure terminal."""
-    if name not in TASKS:
+    if not isinstance(name, str) or name not in TASKS:  # checked before the (hashing) cache
         raise ValueError(f"unknown Office task {name!r}; allowed: {', '.join(TASKS)}")
+    return _task_machine(name)
+
+
+@functools.cache
+def _task_machine(name: str) -> RewardMachine:
     path = resources.files("rmgeco.envs.office") / "machines" / f"{name}.txt"
     machine = read_text(path.read_text(encoding="utf-8"), source=f"{name}.txt")
     edges = [(e.source, e.target, e.formula, e.reward) for e in machine.edges]
@@ -95,7 +106,11 @@ class OfficeTask:
         if unknown:
             raise ValueError(f"office: unknown option(s) {', '.join(map(repr, unknown))}; "
                              f"allowed: {', '.join(sorted(OPTIONS))}")  # fmt: skip
-        task_machine(self.options.get("task", "t1"))  # names a bad task here, not later
+        # Name a bad option here, not at the first context.
+        task_machine(self.options.get("task", "t1"))
+        check_max_steps(self.options.get("max_steps", 1000))
+        if self.options.get("objects") is not None:
+            object_grid(self.options["objects"])
 
     def labels(self, state: Any, params: OfficeParams) -> jax.Array:
         """bool[8]: the letter of the object on the agent's cell."""
@@ -108,7 +123,7 @@ class OfficeTask:
             raise ValueError(f"office context: unknown key(s) {', '.join(map(repr, unknown))}; "
                              f"allowed: {', '.join(sorted(DESCRIPTION_KEYS))}")  # fmt: skip
         merged = {**self.options, **description}
-        params = office_params(merged.get("objects"), int(merged.get("max_steps", 1000)))
+        params = office_params(merged.get("objects"), merged.get("max_steps", 1000))
         return Context(params, task_machine(merged.get("task", "t1")), dict(description))
 
     def success(

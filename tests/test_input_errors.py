@@ -1,0 +1,117 @@
+"""Bad input at the command line: one line on stderr, exit code 2, nothing written; a run
+folder's identity on --resume; configuration fields checked for type, range, finiteness."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from rmgeco.agents.config import DQNConfig, PQNConfig, QLearningConfig
+from rmgeco.agents.train_config import TrainConfig
+from rmgeco.cli import main
+
+TINY = ["--num-source", "1", "--num-target", "0", "--num-seeds", "1", "--eval-interval", "500",
+        "--total-steps", "500", "--eval-episodes", "1", "--no-progress"]  # fmt: skip
+
+
+def refused(capsys: pytest.CaptureFixture[str], args: list[str]) -> str:
+    """Run the CLI, assert exit code 2 and one line on stderr without a traceback; return it.
+    (A bad ``--algo.FIELD`` is reported by tyro, which parses the algorithm's config: its
+    framed message and exit code 2, no traceback either.)"""
+    try:
+        code = main(args)
+    except SystemExit as exit_:
+        code = exit_.code
+        err = capsys.readouterr().err
+        assert code == 2 and "Traceback" not in err and "Error parsing" in err, err
+        return " ".join(err.split())
+    assert code == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err, err
+    return err
+
+
+@pytest.mark.parametrize(
+    ("flags", "named"),
+    [
+        (["--total-steps", "0"], "total_steps=0: a whole number, at least 1"),
+        (["--total-steps", "-500"], "total_steps=-500"),
+        (["--early-stopping-patience", "-1"], "early_stopping_patience=-1"),
+        (["--eval-episodes", "0"], "eval_episodes=0"),
+        (["--shaping-gamma", "nan"], "shaping_gamma=nan: a number in [0, 1]"),
+        (["--algo.gamma", "1.5"], "dqn gamma=1.5"),
+        (["--algo", "pqn", "--algo.learning-rate", "inf"], "pqn learning_rate=inf"),
+        (["--contexts", "/nonexistent/contexts.json"], "No such file or directory"),
+        (["--algo", "qlearning", "--setting", "office", "--context-space", "tasks",
+          "--mods", "GECO"], "GECO needs a network"),
+    ],
+)  # fmt: skip
+def test_bad_train_options_get_one_line_and_write_nothing(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], flags: list[str], named: str
+) -> None:
+    out = tmp_path / "run"
+    err = refused(capsys, ["train", *flags, "--out", str(out)])
+    assert err.startswith(("rmgeco train: error: ", "Value error")) and named in err
+    assert not out.exists()  # checked before the first file
+
+
+def test_train_never_writes_into_a_study_folder_or_a_folder_of_other_files(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    study = tmp_path / "study"
+    study.mkdir()
+    (study / "manifest.json").write_text("{}")
+    assert "is a study folder" in refused(capsys, ["train", *TINY, "--out", str(study)])
+    assert "is a study folder" in refused(capsys, ["train", *TINY, "--resume", "--out", str(study)])
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "notes.txt").write_text("mine")
+    assert "is not empty (notes.txt)" in refused(capsys, ["train", *TINY, "--out", str(other)])
+    assert "holds no rmgeco train run" in refused(
+        capsys, ["train", *TINY, "--resume", "--out", str(other)]
+    )
+    assert sorted(p.name for p in other.iterdir()) == ["notes.txt"]
+    afile = tmp_path / "afile"
+    afile.write_text("")
+    assert "is a file" in refused(capsys, ["train", *TINY, "--out", str(afile)])
+
+
+@pytest.mark.slow
+def test_resume_refuses_another_configuration_naming_the_keys(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "run"
+    assert main(["train", *TINY, "--out", str(out)]) == 0
+    capsys.readouterr()
+    stored = json.loads((out / "run.json").read_text())
+    assert stored["command"] == "rmgeco train" and stored["config"]["num_seeds"] == 1
+    assert "total_steps" not in stored["config"]  # a resume may go further
+    before = {p.name: p.stat().st_mtime_ns for p in out.iterdir()}
+    err = refused(capsys, ["train", *TINY, "--seed", "3", "--mods", "AS", "--resume",
+                           "--out", str(out)])  # fmt: skip
+    assert "these differ: abstract_state, seed" in err
+    err = refused(capsys, ["train", *TINY, "--num-source", "2", "--resume", "--out", str(out)])
+    assert "holds other contexts" in err
+    assert {p.name: p.stat().st_mtime_ns for p in out.iterdir()} == before  # untouched
+
+
+def test_config_fields_are_checked_for_type_range_and_finiteness() -> None:
+    with pytest.raises(ValueError, match=r"dqn batch_size=True: a whole number, at least 1"):
+        DQNConfig(batch_size=True)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match=r"dqn learning_rate=nan: a finite number above 0"):
+        DQNConfig(learning_rate=float("nan"))
+    with pytest.raises(ValueError, match=r"dqn reward_scale=inf: a finite number"):
+        DQNConfig(reward_scale=float("inf"))
+    with pytest.raises(ValueError, match=r"dqn q_hidden=\(64, 0\): a tuple of layer widths"):
+        DQNConfig(q_hidden=(64, 0))
+    with pytest.raises(ValueError, match=r"qlearning epsilon=-0.1: a number in \[0, 1\]"):
+        QLearningConfig(epsilon=-0.1)
+    with pytest.raises(ValueError, match=r"pqn lambda_=2.0: a number in \[0, 1\]"):
+        PQNConfig(lambda_=2.0)
+    with pytest.raises(ValueError, match=r"train gnn_dropout=1.0: a number in \[0, 1\)"):
+        TrainConfig(gnn_dropout=1.0)
+    with pytest.raises(ValueError, match=r"train num_seeds='4': a whole number"):
+        TrainConfig(num_seeds="4")  # type: ignore[arg-type]
+    assert DQNConfig(q_hidden=()).q_hidden == ()  # a linear head is allowed
