@@ -3,6 +3,14 @@
 Syntax: names (letters, digits and ``_``, not starting with a digit), ``True``, ``False``,
 ``!`` (not), ``&`` (and), ``|`` (or) and parentheses; ``!`` binds tightest, then ``&``, then
 ``|``. Whitespace is ignored.
+
+Limits, so that any text is parsed, and a formula's DNF checked, in time and stack bounded
+by its length (a :class:`FormulaError` says which limit was hit):
+
+- :data:`MAX_FORMULA_DEPTH`: ``(`` and ``!`` may nest this deep (the parser recurses on them);
+- :data:`MAX_DNF_TERMS`: the readers and the machines' determinism check refuse a formula
+  whose DNF expansion (:func:`to_dnf` with ``max_terms``) needs more terms than this at any
+  step (the DNF grows exponentially: 14 conjoined two-way disjunctions have 2**14 terms).
 """
 
 from __future__ import annotations
@@ -14,13 +22,27 @@ from dataclasses import dataclass
 # A DNF term: (propositions that must hold, propositions that must not).
 Term = tuple[frozenset[str], frozenset[str]]
 
+MAX_FORMULA_DEPTH = 50
+MAX_DNF_TERMS = 256
+_SHOWN = 60  # characters of a long formula shown either side of the problem
+
 
 class FormulaError(ValueError):
-    """A formula that does not parse; ``position`` is the 0-based character index."""
+    """A formula that does not parse or is too large; ``position`` is the 0-based character
+    index of the problem (None when it is the whole formula). Long formulas are shown cut
+    around the problem."""
 
-    def __init__(self, text: str, position: int, problem: str) -> None:
-        pointer = " " * position + "^"
-        super().__init__(f"{problem} at position {position}:\n  {text}\n  {pointer}")
+    def __init__(self, text: str, position: int | None, problem: str) -> None:
+        start = max(0, (position or 0) - _SHOWN)
+        prefix = "..." if start else ""
+        suffix = "..." if len(text) > (position or 0) + _SHOWN else ""
+        shown = prefix + text[start : (position or 0) + _SHOWN] + suffix
+        if position is None:
+            message = f"{problem}:\n  {shown}"
+        else:
+            pointer = " " * (len(prefix) + position - start) + "^"
+            message = f"{problem} at position {position}:\n  {shown}\n  {pointer}"
+        super().__init__(message)
         self.text, self.position, self.problem = text, position, problem
 
 
@@ -68,27 +90,37 @@ class Or:
 
 Formula = Const | Prop | Not | And | Or
 TRUE, FALSE = Const(True), Const(False)
-_TOKEN = re.compile(r"\s*(?:(?P<name>[A-Za-z_][A-Za-z0-9_]*)|(?P<op>[!&|()]))")
+_TOKEN = re.compile(r"\s*(?:(?P<name>[A-Za-z_][A-Za-z0-9_]*)|(?P<op>[!&|()])|(?P<end>\Z))")
 
 
 def _tokens(text: str) -> list[tuple[str, int]]:
-    tokens, position = [], 0
-    while position < len(text):
-        if text[position:].strip() == "":
-            break
+    tokens: list[tuple[str, int]] = []
+    position = 0
+    while True:
         match = _TOKEN.match(text, position)
         if match is None:
             start = len(text) - len(text[position:].lstrip())
             raise FormulaError(text, start, f"unexpected character {text[start]!r}")
+        if match.lastgroup == "end":
+            return tokens
         value = match.group("name") or match.group("op")
         tokens.append((value, match.start(match.lastgroup or 0)))
         position = match.end()
-    return tokens
 
 
 class _Parser:
     def __init__(self, text: str) -> None:
-        self.text, self.tokens, self.index = text, _tokens(text), 0
+        self.text, self.tokens, self.index, self.depth = text, _tokens(text), 0, 0
+
+    def enter(self) -> None:
+        """One more level of ``(`` or ``!``; refused past MAX_FORMULA_DEPTH before recursing."""
+        self.depth += 1
+        if self.depth > MAX_FORMULA_DEPTH:
+            raise FormulaError(
+                self.text,
+                self.where(),
+                f"'(' and '!' nest deeper than MAX_FORMULA_DEPTH = {MAX_FORMULA_DEPTH}",
+            )
 
     def peek(self) -> str | None:
         return self.tokens[self.index][0] if self.index < len(self.tokens) else None
@@ -125,8 +157,11 @@ class _Parser:
 
     def unary(self) -> Formula:
         if self.peek() == "!":
+            self.enter()
             self.take()
-            return Not(self.unary())
+            operand = self.unary()
+            self.depth -= 1
+            return Not(operand)
         return self.atom()
 
     def atom(self) -> Formula:
@@ -134,11 +169,13 @@ class _Parser:
         if token is None:
             raise FormulaError(self.text, position, "formula ends where a proposition was expected")
         if token == "(":
+            self.enter()
             self.take()
             inner = self.disjunction()
             if self.peek() != ")":
                 raise FormulaError(self.text, self.where(), "missing ')'")
             self.take()
+            self.depth -= 1
             return inner
         if token in {")", "&", "|"}:
             raise FormulaError(self.text, position, f"unexpected {token!r}, expected a proposition")
@@ -147,7 +184,8 @@ class _Parser:
 
 
 def parse(text: str) -> Formula:
-    """Parse a formula; raises :class:`FormulaError` with the position of the problem."""
+    """Parse a formula; raises :class:`FormulaError` with the position of the problem
+    (also where ``(`` and ``!`` nest deeper than :data:`MAX_FORMULA_DEPTH`)."""
     return _Parser(text).parse()
 
 
@@ -180,42 +218,82 @@ def propositions(formula: Formula) -> frozenset[str]:
     return frozenset()
 
 
-def to_dnf(formula: Formula) -> list[Term]:
+def to_dnf(formula: Formula, max_terms: int | None = None) -> list[Term]:
     """Disjunctive normal form: a list of terms (no terms = False; one empty term = True).
 
     Contradictory terms (p and !p) are dropped, as are duplicates and terms implied by a
-    smaller one."""
-    terms = _dnf(formula, positive=True)
-    consistent = {t for t in terms if not (t[0] & t[1])}
-    minimal = [
-        t
-        for t in consistent
-        if not any(o != t and o[0] <= t[0] and o[1] <= t[1] for o in consistent)
-    ]
-    return sorted(minimal, key=lambda t: (len(t[0]) + len(t[1]), sorted(t[0]), sorted(t[1])))
+    smaller one. With ``max_terms`` (the readers and the determinism check pass
+    :data:`MAX_DNF_TERMS`), raises :class:`FormulaError` when a step of the expansion would
+    need more terms than that, so that the work is bounded by the formula's size; without,
+    the expansion can take time exponential in it."""
+    names = sorted(propositions(formula))
+    bits = {name: 1 << i for i, name in enumerate(names)}
+    terms = _Expansion(formula, bits, max_terms).dnf(formula, positive=True)
+
+    def named(mask: int) -> frozenset[str]:
+        return frozenset(n for n in names if mask & bits[n])
+
+    out = [(named(pos), named(neg)) for pos, neg in terms]
+    return sorted(out, key=lambda t: (len(t[0]) + len(t[1]), sorted(t[0]), sorted(t[1])))
 
 
-def _dnf(formula: Formula, positive: bool) -> list[Term]:
-    empty: frozenset[str] = frozenset()
-    match formula:
-        case Const(value):
-            return [(empty, empty)] if value == positive else []
-        case Prop(name):
-            return [(frozenset({name}), empty)] if positive else [(empty, frozenset({name}))]
-        case Not(operand):
-            return _dnf(operand, not positive)
-        case And(operands) | Or(operands):
-            conjunctive = isinstance(formula, And) == positive
-            parts = [_dnf(o, positive) for o in operands]
-            if not conjunctive:
-                return [t for part in parts for t in part]
-            product: list[Term] = [(empty, empty)]
-            for part in parts:
-                product = [(a[0] | b[0], a[1] | b[1]) for a in product for b in part]
-            return product
-    raise TypeError(f"not a formula: {formula!r}")
+# Inside the expansion a term is a pair of bit masks (true, false) over the sorted
+# propositions: unions, subset tests and contradiction tests are then single int operations.
+_Bits = tuple[int, int]
 
 
-def can_hold_together(first: Formula, second: Formula) -> bool:
-    """Whether some assignment makes both formulas true."""
-    return any(not ((a[0] | b[0]) & (a[1] | b[1])) for a in to_dnf(first) for b in to_dnf(second))
+class _Expansion:
+    def __init__(self, formula: Formula, bits: dict[str, int], max_terms: int | None) -> None:
+        self.formula, self.bits, self.max_terms = formula, bits, max_terms
+
+    def check(self, size: int) -> None:
+        if self.max_terms is not None and size > self.max_terms:
+            limit = "MAX_DNF_TERMS = " if self.max_terms == MAX_DNF_TERMS else ""
+            raise FormulaError(
+                str(self.formula),
+                None,
+                f"the disjunctive normal form needs more than {limit}{self.max_terms} terms",
+            )
+
+    def dnf(self, formula: Formula, positive: bool) -> list[_Bits]:
+        """Minimal consistent terms (minimising at every step gives the same minimal set as
+        minimising once at the end, and keeps every step small)."""
+        match formula:
+            case Const(value):
+                return [(0, 0)] if value == positive else []
+            case Prop(name):
+                return [(self.bits[name], 0)] if positive else [(0, self.bits[name])]
+            case Not(operand):
+                return self.dnf(operand, not positive)
+            case And(operands) | Or(operands):
+                parts = [self.dnf(o, positive) for o in operands]
+                if isinstance(formula, And) != positive:  # a disjunction
+                    union = list({t for part in parts for t in part})
+                    self.check(len(union))
+                    return _minimal(union)
+                product: list[_Bits] = [(0, 0)]
+                for part in sorted(parts, key=len):
+                    self.check(len(product) * len(part))
+                    merged = {(a[0] | b[0], a[1] | b[1]) for a in product for b in part}
+                    product = _minimal([t for t in merged if not t[0] & t[1]])
+                return product
+        raise TypeError(f"not a formula: {formula!r}")
+
+
+def _minimal(terms: list[_Bits]) -> list[_Bits]:
+    """The terms no other term implies (no smaller term's literals are a subset of them)."""
+    kept: list[tuple[int, int]] = []
+    for pos, neg in sorted(terms, key=lambda t: t[0].bit_count() + t[1].bit_count()):
+        if not any(p & pos == p and n & neg == n for p, n in kept):
+            kept.append((pos, neg))
+    return kept
+
+
+def terms_overlap(first: list[Term], second: list[Term]) -> bool:
+    """Whether a term of ``first`` and a term of ``second`` can hold together."""
+    return any(not ((a[0] | b[0]) & (a[1] | b[1])) for a in first for b in second)
+
+
+def can_hold_together(first: Formula, second: Formula, max_terms: int | None = None) -> bool:
+    """Whether some assignment makes both formulas true (``max_terms`` as in :func:`to_dnf`)."""
+    return terms_overlap(to_dnf(first, max_terms), to_dnf(second, max_terms))

@@ -1,6 +1,12 @@
 """Reading and writing reward machines as files: ``.txt`` (the reward_machines text format,
 `rmgeco.rm.text_format`) or ``.json`` (`rmgeco.rm.json_format`), chosen by suffix; writes are
-atomic."""
+atomic.
+
+Whatever a file holds, :func:`load` gives a machine or raises
+:class:`RewardMachineFormatError` (a :class:`rmgeco.rm.machine.RewardMachineError`) naming
+the file, where in it, and what is allowed; the limits on states, formulas and nesting are
+in the format modules (``MAX_STATES``) and `rmgeco.rm.formula` (``MAX_FORMULA_DEPTH``,
+``MAX_DNF_TERMS``)."""
 
 from __future__ import annotations
 
@@ -12,19 +18,24 @@ from rmgeco.atomic import write_text_atomic
 from rmgeco.rm.json_format import (
     JSON_FORMAT,
     JSON_VERSION,
+    MAX_STATES,
     RewardMachineFormatError,
     from_json,
+    read_json,
     to_json,
 )
 from rmgeco.rm.machine import RewardMachine
-from rmgeco.rm.text_format import read_text, write_text
+from rmgeco.rm.text_format import Overlap, overlap_mode, read_text, write_text
 
 __all__ = [
     "JSON_FORMAT",
     "JSON_VERSION",
+    "MAX_STATES",
+    "Overlap",
     "RewardMachineFormatError",
     "from_json",
     "load",
+    "read_json",
     "read_text",
     "save",
     "to_json",
@@ -32,21 +43,31 @@ __all__ = [
 ]
 
 
-def load(path: str | os.PathLike[str], *, skip_terminal_edges: bool = False) -> RewardMachine:
-    """A machine from a ``.txt`` (text format) or ``.json`` file."""
+def load(
+    path: str | os.PathLike[str],
+    *,
+    skip_terminal_edges: bool = False,
+    overlap: Overlap | str = Overlap.STRICT,
+) -> RewardMachine:
+    """A machine from a ``.txt`` (text format) or ``.json`` file.
+
+    ``skip_terminal_edges`` and ``overlap`` are :func:`read_text`'s options; JSON files are
+    rmgeco's own and always strict, so ``overlap="first-match"`` is refused for them."""
     path = Path(path)
     kind = _kind(path)
-    text = path.read_text(encoding="utf-8")
+    mode = overlap_mode(overlap)
+    if kind == "json" and mode != Overlap.STRICT:
+        raise ValueError(f"{path}: overlap={overlap!r} is for .txt files; JSON files are strict")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as error:
+        problem = f"not UTF-8 text ({error.reason} at byte {error.start})"
+        raise RewardMachineFormatError(problem, str(path)) from error
     if kind == "text":
-        return read_text(text, source=str(path), skip_terminal_edges=skip_terminal_edges)
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as error:
-        raise RewardMachineFormatError(error.msg, str(path), error.lineno, error.colno) from error
-    try:
-        return from_json(data)
-    except RewardMachineFormatError as error:
-        raise RewardMachineFormatError(error.problem, str(path)) from error
+        return read_text(
+            text, source=str(path), skip_terminal_edges=skip_terminal_edges, overlap=mode
+        )
+    return read_json(text, source=str(path))
 
 
 def save(machine: RewardMachine, path: str | os.PathLike[str]) -> None:

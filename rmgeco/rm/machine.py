@@ -4,6 +4,10 @@ A machine has states ``0..num_states-1``, one initial state, any number of disti
 states (they are never merged), and edges ``(source, target, formula, reward)``; several edges
 may join the same pair of states. At each step the label (the set of true propositions)
 selects the one edge out of the current state whose formula holds.
+
+Determinism is checked on the formulas' DNFs, each refused (:class:`RewardMachineError`)
+past :data:`rmgeco.rm.formula.MAX_DNF_TERMS` terms, so that the check takes time bounded
+by the machine's size.
 """
 
 from __future__ import annotations
@@ -13,7 +17,16 @@ import warnings
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
-from rmgeco.rm.formula import Formula, can_hold_together, evaluate, parse
+from rmgeco.rm.formula import (
+    MAX_DNF_TERMS,
+    Formula,
+    FormulaError,
+    Term,
+    evaluate,
+    parse,
+    terms_overlap,
+    to_dnf,
+)
 from rmgeco.rm.formula import propositions as propositions_of
 
 
@@ -239,15 +252,26 @@ def _validate(machine: RewardMachine) -> None:
     _check_deterministic(machine)
 
 
+def _bounded_dnf(edge: Edge) -> list[Term]:
+    try:
+        return to_dnf(edge.formula, MAX_DNF_TERMS)
+    except FormulaError as error:
+        raise RewardMachineError(f"edge {edge}: {error.problem}") from error
+
+
 def _check_deterministic(machine: RewardMachine) -> None:
     by_source: dict[int, list[Edge]] = {}
     for edge in machine.edges:
         by_source.setdefault(edge.source, []).append(edge)
     for edges in by_source.values():
+        if len({(e.target, e.reward) for e in edges}) < 2:
+            continue  # one outcome: overlaps are harmless
+        dnfs = [_bounded_dnf(e) for e in edges]  # once per edge, not once per pair
         for i, first in enumerate(edges):
-            for second in edges[i + 1 :]:
+            for j in range(i + 1, len(edges)):
+                second = edges[j]
                 differ = (first.target, first.reward) != (second.target, second.reward)
-                if differ and can_hold_together(first.formula, second.formula):
+                if differ and terms_overlap(dnfs[i], dnfs[j]):
                     raise RewardMachineError(
                         f"non-deterministic: edges {first} and {second} can both hold for one label but lead to different states or rewards"
                     )

@@ -7,8 +7,11 @@ Text format (the reward_machines project of Toro Icarte et al.), one item per li
     (0, 0, '!a', 0)
     (0, 1, 'a & !b', ConstantRewardFunction(1))
 
-Blank lines and ``#`` comments are allowed; a reward is a number or
-``ConstantRewardFunction(number)``. Lines are read by a small tokenizer, never ``eval``.
+Blank lines and ``#`` comments are allowed; a reward is a finite number or
+``ConstantRewardFunction(number)`` (other reward functions, such as the MuJoCo tasks'
+``RewardControl()``, are refused: rewards here are constants). States are integers below
+:data:`rmgeco.rm.json_format.MAX_STATES` (10,000), so that a short file cannot make a huge
+machine. Lines are read by a small ASCII tokenizer, never ``eval``.
 That project's loader keeps one edge per state pair and merges terminal states; here several
 edges per pair and several distinct terminals are kept. Fields the format has no place for
 (an alphabet other than the sorted mentioned propositions, extra states, state names, the
@@ -17,28 +20,70 @@ when needed, so a plain machine's file stays readable by that project (with
 ``wrap_rewards=True``: its loader needs ``ConstantRewardFunction``; its evaluator also
 needs DNF formulas over single-letter propositions).
 
+That project's machines take the first edge, in file order, whose formula holds; several of
+its files (Craft t5-t10) have edges out of one state that overlap, which this reader refuses
+as non-deterministic unless asked for ``overlap="first-match"`` (see :class:`Overlap`).
+
 Round trips are exact for formulas as :func:`rmgeco.rm.formula.parse` makes them.
 """
 
 from __future__ import annotations
 
+import enum
 import json
+import math
 import re
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from rmgeco.rm.formula import Formula, FormulaError, parse, propositions
+from rmgeco.rm.formula import (
+    MAX_DNF_TERMS,
+    TRUE,
+    And,
+    Formula,
+    FormulaError,
+    Not,
+    Term,
+    parse,
+    propositions,
+    terms_overlap,
+    to_dnf,
+)
 from rmgeco.rm.json_format import (
+    MAX_STATES,
     OPTIONAL_KEYS,
     RewardMachineFormatError,
+    decode_json,
     optional_fields,
+    optional_from_json,
     reward_text,
 )
 from rmgeco.rm.machine import NoMatch, RewardMachine, RewardMachineError
 
 _META_PREFIX = "# rmgeco:"
 _META_KEYS = OPTIONAL_KEYS
+_RawEdge = tuple[int, int, Formula, float]
+
+
+class Overlap(enum.StrEnum):
+    """What :func:`read_text` does with edges out of one state that can hold for one label
+    but lead to different states or rewards."""
+
+    STRICT = "strict"
+    """Refuse the file as non-deterministic (the default)."""
+    FIRST_MATCH = "first-match"
+    """The reward_machines semantics: the first such edge in file order wins. Each edge's
+    formula is conjoined with the negations of the earlier edges out of its state that can
+    hold with it and differ in target or reward (the others change no transition)."""
+
+
+def overlap_mode(value: Overlap | str) -> Overlap:
+    """``value`` as an :class:`Overlap`; ValueError naming the allowed values otherwise."""
+    allowed = [mode.value for mode in Overlap]
+    if value not in allowed:
+        raise ValueError(f"overlap={value!r}; allowed: {', '.join(map(repr, allowed))}")
+    return Overlap(value)
 
 
 # ---------------------------------------------------------------- text: tokens and lines
@@ -58,8 +103,12 @@ _TOKEN = re.compile(
     |(?P<string>'[^'\n]*'|"[^"\n]*")
     |(?P<name>[A-Za-z_]\w*)
     |(?P<punct>[()\[\],])""",
-    re.VERBOSE,
+    re.VERBOSE | re.ASCII,  # no other scripts' digits or spaces (Python's eval refuses them)
 )
+
+
+def _clip(text: str, width: int = 40) -> str:
+    return text if len(text) <= width else text[:width] + "..."
 
 
 class _Line:
@@ -99,11 +148,22 @@ class _Line:
     def punct(self, char: str, expected: str = "") -> None:
         self.take(lambda t: t.text == char and t.kind == "punct", expected or f"{char!r}")
 
-    def integer(self, what: str) -> int:
-        return int(self.take(lambda t: t.kind == "number" and t.text.isdigit(), what).text)
+    def state(self, what: str) -> int:
+        """A state id below MAX_STATES (checked on the digits: int() refuses very long ones)."""
+        token = self.take(lambda t: t.kind == "number" and t.text.isdigit(), what)
+        digits = token.text.lstrip("0") or "0"
+        if len(digits) > len(str(MAX_STATES)) or int(digits) >= MAX_STATES:
+            raise self.fail(
+                f"state {_clip(token.text)}: state ids are 0 to MAX_STATES - 1 = {MAX_STATES - 1}",
+                token.column,
+            )
+        return int(digits)
 
-    def number(self, what: str) -> float:
-        return float(self.take(lambda t: t.kind == "number", what).text)
+    def reward(self, what: str) -> float:
+        token = self.take(lambda t: t.kind == "number", what)
+        if not math.isfinite(value := float(token.text)):
+            raise self.fail(f"reward {_clip(token.text)} is not a finite number", token.column)
+        return value
 
     def end(self) -> None:
         self.take(lambda t: t.kind == "end", "the end of the line")
@@ -114,7 +174,7 @@ def _terminals(line: _Line) -> list[int]:
     line.punct("[", "the list of terminal states such as [3]")
     states = []
     while line.peek().text != "]":
-        states.append(line.integer("a terminal state (an integer) or ']'"))
+        states.append(line.state("a terminal state (an integer) or ']'"))
         if line.peek().text != "]":
             line.punct(",", "',' or ']'")
     line.punct("]")
@@ -124,30 +184,34 @@ def _terminals(line: _Line) -> list[int]:
 def _reward(line: _Line) -> float:
     """A number or ``ConstantRewardFunction(number)``."""
     if line.peek().kind == "name":
-        line.take(
-            lambda t: t.text == "ConstantRewardFunction",
-            "the reward (a number or ConstantRewardFunction(number))",
-        )
+        name = line.peek()
+        if name.text != "ConstantRewardFunction":
+            raise line.fail(
+                f"expected the reward (a number or ConstantRewardFunction(number)), found {name.text!r}; only constant rewards are supported",
+                name.column,
+            )
+        line.index += 1  # the name, checked above
         line.punct("(")
-        reward = line.number("the constant reward (a number)")
+        reward = line.reward("the constant reward (a number)")
         line.punct(")")
         return reward
-    return line.number("the reward (a number or ConstantRewardFunction(number))")
+    return line.reward("the reward (a number or ConstantRewardFunction(number))")
 
 
-def _edge(line: _Line) -> tuple[int, int, Formula, float]:
+def _edge(line: _Line) -> _RawEdge:
     """``(source, target, 'formula', reward)``."""
     line.punct("(", "an edge such as (0, 1, 'a & !b', 1)")
-    source = line.integer("the source state (an integer)")
+    source = line.state("the source state (an integer)")
     line.punct(",", "',' after the source state")
-    target = line.integer("the target state (an integer)")
+    target = line.state("the target state (an integer)")
     line.punct(",", "',' after the target state")
     quoted = line.take(lambda t: t.kind == "string", "the formula in quotes")
     try:
         formula = parse(quoted.text[1:-1])
     except FormulaError as error:
         raise line.fail(
-            f"formula {quoted.text}: {error.problem}", quoted.column + 1 + error.position
+            f"formula {_clip(quoted.text)}: {error.problem}",
+            quoted.column + 1 + (error.position or 0),
         ) from error
     line.punct(",", "',' after the formula")
     reward = _reward(line)
@@ -157,12 +221,7 @@ def _edge(line: _Line) -> tuple[int, int, Formula, float]:
 
 
 def _meta(text: str, number: int, source: str) -> dict[str, Any]:
-    try:
-        meta = json.loads(text[len(_META_PREFIX) :])
-    except json.JSONDecodeError as error:
-        raise RewardMachineFormatError(
-            f"bad JSON after '{_META_PREFIX}': {error.msg}", source, number
-        ) from error
+    meta = decode_json(text[len(_META_PREFIX) :], source, number, f"JSON after '{_META_PREFIX}'")
     if not isinstance(meta, dict):
         raise RewardMachineFormatError(
             f"expected a JSON object after '{_META_PREFIX}'", source, number
@@ -172,21 +231,63 @@ def _meta(text: str, number: int, source: str) -> dict[str, Any]:
         raise RewardMachineFormatError(
             f"unknown fields {unknown}; known: {list(_META_KEYS)}", source, number
         )
-    return meta
+    try:
+        return optional_from_json(meta)
+    except RewardMachineFormatError as error:
+        raise RewardMachineFormatError(error.problem, source, number) from error
+
+
+def _first_match(edges: list[_RawEdge], lines: list[int], source: str) -> list[_RawEdge]:
+    """The edges with the reward_machines semantics (see :attr:`Overlap.FIRST_MATCH`)."""
+    out = []
+    earlier: dict[int, list[tuple[int, float, Formula, list[Term]]]] = {}  # by source state
+    for (u, v, formula, reward), number in zip(edges, lines, strict=True):
+        try:
+            terms = to_dnf(formula, MAX_DNF_TERMS)
+        except FormulaError as error:
+            problem = f"formula '{_clip(str(formula))}': {error.problem}"
+            raise RewardMachineFormatError(problem, source, number) from error
+        beaten_by = [
+            f.operand if isinstance(f, Not) else Not(f)  # !!x is written x
+            for t, r, f, f_terms in earlier.setdefault(u, [])
+            if (t, r) != (v, reward) and terms_overlap(f_terms, terms)
+        ]
+        earlier[u].append((v, reward, formula, terms))
+        out.append((u, v, _conjoin(formula, beaten_by), reward))
+    return out
+
+
+def _conjoin(formula: Formula, extra: Sequence[Formula]) -> Formula:
+    """``formula & extra...``, flat (so that it prints without needless parentheses)."""
+    if not extra:
+        return formula
+    own = formula.operands if isinstance(formula, And) else () if formula == TRUE else (formula,)
+    operands = (*own, *extra)
+    return operands[0] if len(operands) == 1 else And(operands)
 
 
 # ---------------------------------------------------------------- text: read and write
 
 
-def read_text(text: str, *, source: str = "", skip_terminal_edges: bool = False) -> RewardMachine:
+def read_text(
+    text: str,
+    *,
+    source: str = "",
+    skip_terminal_edges: bool = False,
+    overlap: Overlap | str = Overlap.STRICT,
+) -> RewardMachine:
     """A machine from the text format (see the module docstring).
 
     ``source`` (a file name) prefixes error messages. Edges out of a terminal state are an
     error unless ``skip_terminal_edges`` (the reward_machines loader silently ignores them).
-    Raises :class:`RewardMachineFormatError` naming the line and what was expected.
+    ``overlap`` is ``"strict"`` (overlapping edges with different outcomes are an error) or
+    ``"first-match"`` (the first in file order wins; see :class:`Overlap`). Raises
+    :class:`RewardMachineFormatError` naming the line and what was expected.
     """
+    mode = overlap_mode(overlap)
     header: list[Any] = []
-    edges: list[tuple[int, int, Formula, float]] = []
+    edges: list[_RawEdge] = []
+    edge_lines: list[int] = []
     meta: dict[str, Any] = {}
     for number, raw in enumerate(text.splitlines(), start=1):
         if raw.strip().startswith(_META_PREFIX):
@@ -196,7 +297,7 @@ def read_text(text: str, *, source: str = "", skip_terminal_edges: bool = False)
         if line.peek().kind == "end":
             continue  # blank or comment
         if not header:
-            header.append(line.integer("the initial state (an integer)"))
+            header.append(line.state("the initial state (an integer)"))
             line.end()
         elif len(header) == 1:
             header.append(_terminals(line))
@@ -210,13 +311,19 @@ def read_text(text: str, *, source: str = "", skip_terminal_edges: bool = False)
                 )
             if edge[0] not in header[1]:
                 edges.append(edge)
+                edge_lines.append(number)
     if len(header) < 2:
         missing = "the initial state" if not header else "the list of terminal states"
         raise RewardMachineFormatError(f"the text ends before {missing}", source)
+    if mode == Overlap.FIRST_MATCH:
+        edges = _first_match(edges, edge_lines, source)
     try:
         return RewardMachine.build(edges, initial=header[0], terminals=header[1], **meta)
-    except (RewardMachineError, FormulaError, ValueError, TypeError) as error:
-        raise RewardMachineFormatError(str(error), source) from error
+    except RewardMachineError as error:
+        hint = ""
+        if mode == Overlap.STRICT and str(error).startswith("non-deterministic"):
+            hint = " (overlap='first-match' reads them as reward_machines does: the first edge in file order wins)"
+        raise RewardMachineFormatError(str(error) + hint, source) from error
 
 
 def write_text(machine: RewardMachine, *, wrap_rewards: bool = False) -> str:
