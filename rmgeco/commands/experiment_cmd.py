@@ -19,13 +19,7 @@ import tyro
 
 from rmgeco.agents.config import AlgoName, algo_preset
 from rmgeco.commands.algo_flag import parse_command, selector
-from rmgeco.experiments.analysis import (
-    curves,
-    metric_rows,
-    score_bounds,
-    summary_markdown,
-    transfer_metrics,
-)
+from rmgeco.experiments.analysis import metric_rows, study_metrics, summary_markdown
 from rmgeco.experiments.config import ExperimentConfig, sector_label
 from rmgeco.experiments.learning import LearningStudy, run_learning_study
 from rmgeco.experiments.legacy import study_identity
@@ -53,7 +47,7 @@ def run_study(
                               context_sets=context_sets(config), resume=resume)  # fmt: skip
     began = time.perf_counter()
     run_experiment(config, store, report)
-    rows = metric_rows(transfer_metrics(config, curves(store.read_evals(), score_bounds(config))))
+    rows = metric_rows(study_metrics(config, store.read_evals()))
     store.write_metrics(rows)
     text = summary_markdown(config, rows, time.perf_counter() - began)
     store.write_summary(text)

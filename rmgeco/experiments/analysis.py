@@ -9,6 +9,10 @@ jumpstart (JS), time-to-threshold (TT, censored where never reached), transfer r
 AUC and final score of the transfer curves; each summarised over seeds (mean, IQM, bootstrap
 95 % CI) and, for every GECO variant, the probability that it improves on the same
 modifications without GECO.
+
+The source side (the paper's claims C4 and C5 are about source training) gets the same
+statistics from the source runs' curves on their own source contexts, normalised the same
+way per source context: ``source_time_to_threshold``, ``source_auc`` and ``source_final``.
 """
 
 from __future__ import annotations
@@ -19,24 +23,37 @@ from typing import Any
 
 import numpy as np
 
+from rmgeco.core.contexts import ContextSet
 from rmgeco.experiments import metrics as m
-from rmgeco.experiments.config import ExperimentConfig
+from rmgeco.experiments.config import ExperimentConfig, sector_label
 from rmgeco.experiments.protocol import context_set
 
 METRICS = ("jumpstart", "time_to_threshold", "transfer_ratio", "auc", "final")
+SOURCE_METRICS = ("source_time_to_threshold", "source_auc", "source_final")
 Key = tuple[str, str, int]  # (sector label, variant, source size)
+Bounds = tuple[np.ndarray, np.ndarray]  # (worst, optimal) return per context
 
 
-def score_bounds(config: ExperimentConfig) -> tuple[np.ndarray, np.ndarray]:
+def score_bounds(config: ExperimentConfig) -> Bounds:
     """``(worst, optimal)`` returns of each target context, ``[num_target]`` each (the
     task's ``return_bounds``)."""
     contexts = context_set(config, config.sector_sizes[0], min(config.source_sizes))
+    return _bounds(contexts, "target")
+
+
+def source_bounds(config: ExperimentConfig) -> dict[tuple[str, int], Bounds]:
+    """``{(sector label, source size): (worst, optimal)}`` of each source set's contexts."""
+    return {(sector_label(sector), n): _bounds(context_set(config, sector, n), "source")
+            for sector in config.sector_sizes for n in config.source_sizes}  # fmt: skip
+
+
+def _bounds(contexts: ContextSet, which: str) -> Bounds:
     worst, optimal = [], []
-    for i, context in enumerate(contexts.target):
+    for i, context in enumerate(contexts.contexts(which)):  # type: ignore[arg-type]
         bounds = contexts.task.return_bounds(context)
         if bounds is None:
-            raise ValueError(f"task {contexts.setting!r} has no exact optimum for target "
-                             f"context {i}: normalised transfer metrics need one")  # fmt: skip
+            raise ValueError(f"task {contexts.setting!r} has no exact optimum for {which} "
+                             f"context {i}: normalised metrics need one")  # fmt: skip
         worst.append(bounds.worst)
         optimal.append(bounds.optimal)
     return np.asarray(worst), np.asarray(optimal)
@@ -54,13 +71,41 @@ def curves(rows: Iterable[dict[str, Any]], bounds: tuple[np.ndarray, np.ndarray]
         c = int(row["context"])
         score = m.normalise(row["return"], worst[c], optimal[c])
         table[key][(int(row["seed"]), int(row["step"]))].append(float(score))
-    out = {}
-    for key, cells in table.items():
-        seeds = sorted({s for s, _ in cells})
-        steps = sorted({t for _, t in cells})
-        scores = np.array([[np.mean(cells[(s, t)]) for t in steps] for s in seeds])
-        out[key] = (np.asarray(steps, np.float64), scores)
-    return out
+    return {key: _seed_curves(cells) for key, cells in table.items()}
+
+
+def source_curves(rows: Iterable[dict[str, Any]], bounds: dict[tuple[str, int], Bounds]) -> dict:
+    """``{(sector, variant, n): (steps [T], scores [S, T])}``: the source runs' normalised
+    curves on their own source contexts, each seed's the mean over them."""
+    table: dict[Key, dict[tuple[int, int], list[float]]] = defaultdict(lambda: defaultdict(list))
+    for row in rows:
+        if row["phase"] != "source" or row["context_set"] != "source":
+            continue
+        sector, n = str(row["sector_size"]), int(row["source_size"])
+        worst, optimal = bounds[(sector, n)]
+        c = int(row["context"])
+        score = m.normalise(row["return"], worst[c], optimal[c])
+        table[(sector, row["variant"], n)][(int(row["seed"]), int(row["step"]))].append(
+            float(score)
+        )
+    return {key: _seed_curves(cells) for key, cells in table.items()}
+
+
+def _seed_curves(cells: dict[tuple[int, int], list[float]]) -> tuple[np.ndarray, np.ndarray]:
+    seeds = sorted({s for s, _ in cells})
+    steps = sorted({t for _, t in cells})
+    scores = np.array([[np.mean(cells[(s, t)]) for t in steps] for s in seeds])
+    return np.asarray(steps, np.float64), scores
+
+
+def source_metrics(config: ExperimentConfig, by_curve: dict) -> dict[Key, dict[str, Any]]:
+    """Per-seed source-side values ``{(sector, variant, n): {metric: values [S]}}``: steps
+    to ``config.threshold`` on the source contexts (censored where never reached), AUC and
+    final score of the source curves."""
+    return {key: {"source_time_to_threshold": m.time_to_threshold(steps, scores, config.threshold),
+                  "source_auc": m.area_under_curve(steps, scores),
+                  "source_final": m.final_performance(scores)}
+            for key, (steps, scores) in sorted(by_curve.items())}  # fmt: skip
 
 
 def transfer_metrics(config: ExperimentConfig, by_curve: dict) -> dict[Key, dict[str, Any]]:
@@ -82,6 +127,16 @@ def transfer_metrics(config: ExperimentConfig, by_curve: dict) -> dict[Key, dict
     return out
 
 
+def study_metrics(config: ExperimentConfig, rows: Sequence[dict[str, Any]]) -> dict[Key, dict]:
+    """Every per-seed metric of a study's evaluation rows: the transfer metrics on the target
+    and the source-side ones, merged per (sector, variant, source size)."""
+    per_seed = transfer_metrics(config, curves(rows, score_bounds(config)))
+    source = source_metrics(config, source_curves(rows, source_bounds(config)))
+    for key, values in source.items():
+        per_seed.setdefault(key, {}).update(values)
+    return per_seed
+
+
 def _finite(values: Any) -> np.ndarray:
     if isinstance(values, m.TimeToThreshold):
         return values.filled()
@@ -99,7 +154,7 @@ def metric_rows(per_seed: dict[Key, dict[str, Any]]) -> list[dict[str, Any]]:
     rows = []
     for (sector, variant, n), values in per_seed.items():
         where = {"sector_size": sector, "source_size": n}
-        for metric in METRICS:
+        for metric in (name for name in (*METRICS, *SOURCE_METRICS) if name in values):
             data = _finite(values[metric])
             if not np.isfinite(data).all():  # an infinite transfer ratio: report the mean only
                 stats = {"mean": float(np.mean(data)), "n": len(data)}
@@ -108,9 +163,9 @@ def metric_rows(per_seed: dict[Key, dict[str, Any]]) -> list[dict[str, Any]]:
             if isinstance(values[metric], m.TimeToThreshold):
                 stats["censored"] = int(values[metric].censored.sum())
             baseline = (sector, _baseline(variant), n)
-            if baseline != (sector, variant, n) and baseline in per_seed:
+            if baseline != (sector, variant, n) and metric in per_seed.get(baseline, {}):
                 other = _finite(per_seed[baseline][metric])
-                x, y = (other, data) if metric == "time_to_threshold" else (data, other)
+                x, y = (other, data) if metric.endswith("time_to_threshold") else (data, other)
                 stats[f"p_improvement_vs_{baseline[1]}"] = m.probability_of_improvement(x, y)
             rows += [{"variant": variant, "metric": metric, "statistic": k, "value": v, **where}
                      for k, v in stats.items()]  # fmt: skip
@@ -139,11 +194,25 @@ def summary_markdown(
              f"TT threshold {config.threshold}; mean [95 % bootstrap CI].", "",
              "| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]  # fmt: skip
     for (sector, variant, n), stats in sorted(cells.items()):
+        if "jumpstart" not in stats:
+            continue  # a source run without its transfer
         js, tr, auc, final = (_cell(stats[k]) for k in ("jumpstart", "transfer_ratio", "auc",
                                                           "final"))  # fmt: skip
         tt = stats["time_to_threshold"]
         tt_text = _cell(tt, "{:,.0f}") + f" ({tt['censored']:.0f})"
         lines.append(f"| {sector} | {variant} | {n} | {js} | {tt_text} | {tr} | {auc} | {final} |")
+    sourced = {k: v for k, v in sorted(cells.items()) if "source_auc" in v}
+    if sourced:
+        lines += ["", "## Source training", "",
+                  f"The source runs on their own source contexts: steps to {config.threshold} "
+                  "(censored: never), AUC and final normalised score; mean [95 % bootstrap CI].",
+                  "", "| sector | variant | n | steps to threshold (censored) | AUC | final |",
+                  "| --- | --- | --- | --- | --- | --- |"]  # fmt: skip
+        for (sector, variant, n), stats in sourced.items():
+            tt = stats["source_time_to_threshold"]
+            lines.append(f"| {sector} | {variant} | {n} | {_cell(tt, '{:,.0f}')} "
+                         f"({tt['censored']:.0f}) | {_cell(stats['source_auc'])} | "
+                         f"{_cell(stats['source_final'])} |")  # fmt: skip
     if seconds is not None:
         lines += ["", f"Wall time: {seconds / 60:.1f} min."]
     return "\n".join(lines) + "\n"
