@@ -104,7 +104,14 @@ def test_smoke_study_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture) -
     geco = [r for r in metrics if r["variant"] == "AS+RS+GECO" and r["metric"] == "jumpstart"]
     assert {r["statistic"] for r in geco} >= {"mean", "iqm", "ci_low", "ci_high", "n",
                                               "p_improvement_vs_AS+RS"}  # fmt: skip
-    assert (out / "summary.md").read_text().startswith("# smoke: transfer metrics")
+    source = {r["statistic"] for r in metrics if r["metric"] == "source_time_to_threshold"}
+    assert {"mean", "censored", "p_improvement_vs_AS+RS"} <= source
+    summary = (out / "summary.md").read_text()
+    assert summary.startswith("# smoke: transfer metrics") and "## Source training" in summary
+    # the whole map, one source context: C1 (one source), C2 (whole map), C4 (the source)
+    claims = summary.partition("## The paper's claims")[2]
+    names = [line.split(" | ")[0] for line in claims.splitlines() if line.startswith("| C")]
+    assert names == ["| C1", "| C2", "| C4"]
     assert main(["plot", str(out)]) == 0
     assert (out / "plots" / "curves.png").stat().st_size > 10_000
 

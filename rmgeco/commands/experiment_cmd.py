@@ -20,6 +20,7 @@ import tyro
 from rmgeco.agents.config import AlgoName, algo_preset
 from rmgeco.commands.algo_flag import parse_command, selector
 from rmgeco.experiments.analysis import metric_rows, study_metrics, summary_markdown
+from rmgeco.experiments.claims import claim_rows, claims_markdown
 from rmgeco.experiments.config import ExperimentConfig, sector_label
 from rmgeco.experiments.learning import LearningStudy, run_learning_study
 from rmgeco.experiments.legacy import study_identity
@@ -47,9 +48,11 @@ def run_study(
                               context_sets=context_sets(config), resume=resume)  # fmt: skip
     began = time.perf_counter()
     run_experiment(config, store, report)
-    rows = metric_rows(study_metrics(config, store.read_evals()))
+    per_seed = study_metrics(config, store.read_evals())
+    rows = metric_rows(per_seed)
     store.write_metrics(rows)
     text = summary_markdown(config, rows, time.perf_counter() - began)
+    text += claims_markdown(claim_rows(per_seed))
     store.write_summary(text)
     return text
 

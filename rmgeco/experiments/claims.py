@@ -1,0 +1,166 @@
+"""The paper's claims a study can speak to, each judged from the study's own numbers.
+
+A claim compares a GECO variant with its baseline (AS+RS+GECO with AS+RS for C1-C4, GECO
+with plain DQN for Fig. 6, the current-state readout with the mean readout for C5) on one
+metric, where its scope holds (sector
+size, source-set size). Per comparison: the difference of the means over seeds (GECO minus
+its baseline; time-to-threshold values censored at the horizon count as the horizon, a
+lower bound), its 95 % percentile-bootstrap CI (seeds resampled within each side), the
+probability of improvement, and the word the CI supports, computed each time:
+
+- a claimed direction (``higher`` / ``lower``): *holds* when the CI excludes 0 on the claimed
+  side, *contradicted* when it excludes 0 on the other, *not shown* otherwise;
+- ``par`` (no effect): *holds* when the CI lies within +-``PAR_MARGIN`` (normalised score),
+  *contradicted* when it excludes 0, *not shown* otherwise.
+
+The claims (``reference/paper-rm-geco.txt``): C1 with one source context GECO is on par with
+AS+RS; C2 with the 3-state RM (whole map) GECO changes little; C3 with several source
+contexts and the 18-state RM (1x1) GECO is higher on the source and transfers better; C4 GECO
+delays convergence on the source (more at high resolution: compare the sector rows); C5 the
+current-state readout converges faster on the source at high resolution; F6 (Fig. 6) a slight
+boost in jumpstart and time-to-threshold with more than one source context.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+
+from rmgeco.experiments import metrics as m
+
+Direction = Literal["higher", "lower", "par"]
+PAR_MARGIN = 0.1
+"""Half-width, in normalised score, within which a ``par`` claim's CI must lie to hold."""
+Key = tuple[str, str, int]  # (sector label, variant, source size)
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One claim: its id and words, the metric and direction, where it applies."""
+
+    name: str
+    statement: str
+    metric: str
+    direction: Direction
+    scope: Callable[[str, int], bool]  # (sector label, source size) -> applies
+    baseline: Literal["AS+RS", "plain", "mean readout"] = "AS+RS"
+    """What GECO is compared with: the variant without GECO when that is AS+RS (or plain),
+    or the same variant with the mean readout."""
+
+
+CLAIMS = (
+    Claim("C1", "one source context: GECO on par with AS+RS", "jumpstart", "par",
+          lambda sector, n: n == 1),
+    Claim("C2", "3-state RM: little effect", "jumpstart", "par", lambda sector, n: sector == "whole"),
+    Claim("C3", "several sources, 18-state RM: GECO higher on the source", "source_final",
+          "higher", lambda sector, n: sector == "1x1" and n > 1),
+    Claim("C3", "several sources, 18-state RM: GECO transfers better (JS)", "jumpstart",
+          "higher", lambda sector, n: sector == "1x1" and n > 1),
+    Claim("C3", "several sources, 18-state RM: GECO transfers better (TT)",
+          "time_to_threshold", "lower", lambda sector, n: sector == "1x1" and n > 1),
+    Claim("C4", "GECO delays convergence on the source", "source_time_to_threshold", "higher",
+          lambda sector, n: True),
+    Claim("C5", "current-state readout converges faster on the source (high resolution)",
+          "source_time_to_threshold", "lower", lambda sector, n: sector == "1x1",
+          baseline="mean readout"),
+    Claim("F6", "more than one source context: slight boost in JS", "jumpstart", "higher",
+          lambda sector, n: n > 1, baseline="plain"),
+    Claim("F6", "more than one source context: slight boost in TT", "time_to_threshold",
+          "lower", lambda sector, n: n > 1, baseline="plain"),
+)  # fmt: skip
+
+
+def word(low: float, high: float, direction: Direction, margin: float = PAR_MARGIN) -> str:
+    """The word a CI ``[low, high]`` of (GECO - baseline) supports (module docstring)."""
+    if direction == "par":
+        if -margin <= low and high <= margin:
+            return "holds"
+        return "contradicted" if low > 0 or high < 0 else "not shown"
+    if low > 0:
+        return "holds" if direction == "higher" else "contradicted"
+    if high < 0:
+        return "holds" if direction == "lower" else "contradicted"
+    return "not shown"
+
+
+def difference_ci(
+    x: np.ndarray, y: np.ndarray, confidence: float = 0.95, resamples: int = 10_000, seed: int = 0
+) -> tuple[float, float, float]:
+    """``(mean(x) - mean(y), low, high)``: the percentile-bootstrap CI of the difference of
+    means, the seeds of each side resampled on their own."""
+    rng = np.random.default_rng(seed)
+    x, y = np.asarray(x, np.float64), np.asarray(y, np.float64)
+    bx = x[rng.integers(0, len(x), (resamples, len(x)))].mean(axis=1)
+    by = y[rng.integers(0, len(y), (resamples, len(y)))].mean(axis=1)
+    tail = (1 - confidence) / 2 * 100
+    low, high = np.percentile(bx - by, [tail, 100 - tail])
+    return float(x.mean() - y.mean()), float(low), float(high)
+
+
+def _values(values: Any) -> np.ndarray:
+    return values.filled() if isinstance(values, m.TimeToThreshold) else np.asarray(values)
+
+
+def _pairs(claim: Claim, per_seed: Mapping[Key, Any]) -> list[tuple[Key, Key]]:
+    """(GECO variant, its baseline) keys the claim compares, where its scope holds."""
+    pairs = []
+    for key in sorted(per_seed):
+        sector, variant, n = key
+        mods, _, readout = variant.partition("@")
+        names = mods.split("+")
+        if "GECO" not in names or not claim.scope(sector, n):
+            continue
+        if claim.baseline == "mean readout":
+            if readout not in ("", "current"):
+                continue
+            other = (sector, f"{mods}@mean", n)
+        elif readout not in ("", "current"):
+            continue
+        else:
+            rest = "+".join(x for x in names if x != "GECO") or "plain"
+            if rest != claim.baseline:
+                continue
+            other = (sector, rest, n)
+        if other in per_seed and claim.metric in per_seed[key]:
+            pairs.append((key, other))
+    return pairs
+
+
+def claim_rows(per_seed: Mapping[Key, Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """One row per (claim, comparison) the study can speak to (see the module docstring)."""
+    rows = []
+    for claim in CLAIMS:
+        for key, other in _pairs(claim, per_seed):
+            x, y = _values(per_seed[key][claim.metric]), _values(per_seed[other][claim.metric])
+            diff, low, high = difference_ci(x, y)
+            better = (y, x) if claim.metric.endswith("time_to_threshold") else (x, y)
+            rows.append({
+                "claim": claim.name, "statement": claim.statement, "sector_size": key[0],
+                "source_size": key[2], "variant": key[1], "baseline": other[1],
+                "metric": claim.metric, "difference": diff, "ci_low": low, "ci_high": high,
+                "p_improvement": m.probability_of_improvement(*better),
+                "word": word(low, high, claim.direction),
+            })  # fmt: skip
+    return rows
+
+
+def claims_markdown(rows: list[dict[str, Any]]) -> str:
+    """The claims table that ends a study's ``summary.md`` (empty when no claim applies)."""
+    if not rows:
+        return ""
+    lines = ["", "## The paper's claims", "",
+             "GECO minus its baseline, mean over seeds [95 % bootstrap CI]; P: probability of "
+             "improvement; the word from the CI (`rmgeco/experiments/claims.py`).", "",
+             "| claim | statement | sector | n | variant vs baseline | metric | difference | P | word |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]  # fmt: skip
+    for r in rows:
+        form = "{:,.0f}" if r["metric"].endswith("time_to_threshold") else "{:+.2f}"
+        diff = (f"{form.format(r['difference'])} [{form.format(r['ci_low'])}, "
+                f"{form.format(r['ci_high'])}]")  # fmt: skip
+        lines.append(f"| {r['claim']} | {r['statement']} | {r['sector_size']} | "
+                     f"{r['source_size']} | {r['variant']} vs {r['baseline']} | {r['metric']} "
+                     f"| {diff} | {r['p_improvement']:.2f} | {r['word']} |")  # fmt: skip
+    return "\n".join(lines) + "\n"
