@@ -4,6 +4,7 @@ an experiment killed mid-run that resumes to the same results."""
 from __future__ import annotations
 
 import dataclasses
+import json
 import os
 import signal
 import subprocess
@@ -168,10 +169,29 @@ def test_a_study_stored_in_the_flat_form_keeps_its_identity(tmp_path: Path) -> N
     gine = dataclasses.replace(SMOKE, train=dataclasses.replace(SMOKE.train, gnn_layer="gine"))
     with pytest.raises(StoreError, match="cannot be written in its form"):
         study_identity(gine, old)
+
     assert study_identity(gine, tmp_path / "new") == gine.to_dict()
     office = get_preset("office-tasks")
     assert flat_form(office)["abstract_state_kind"] == "rm_state"  # type: ignore[index]
     assert office.train_config("AS+RS", "source").abstract_state_kind == "rm_state"
+
+
+def test_a_study_made_before_a_field_was_added_still_resumes(tmp_path: Path) -> None:
+    from rmgeco.experiments.legacy import study_identity
+    from rmgeco.experiments.store import canonical_json
+
+    stored = json.loads(canonical_json(SMOKE.to_dict()))
+    for added in ("dense_eval_steps", "late_eval_interval"):  # fields newer than the study
+        del stored["train"][added]
+    folder = tmp_path / "study"
+    ResultsStore.open(folder, stored)
+    identity = study_identity(SMOKE, folder)
+    assert canonical_json(identity) == canonical_json(stored)
+    ResultsStore.open(folder, identity, resume=True)  # resumes: the defaults are the old runs
+    later = dataclasses.replace(SMOKE, train=dataclasses.replace(SMOKE.train,
+                                                                 late_eval_interval=1_000))  # fmt: skip
+    with pytest.raises(StoreError, match=r"differ: train\.late_eval_interval"):
+        ResultsStore.open(folder, study_identity(later, folder), resume=True)
 
 
 def test_the_manifest_records_the_algorithm_and_its_config() -> None:

@@ -2,7 +2,8 @@
 
 ``train(config, context_set)`` is the whole job: it builds the setup, evaluates at step 0,
 then alternates a chunk of ``eval_interval`` steps (every seed at once) with a greedy
-evaluation on every context set, and returns :class:`Results`: the evaluation table (one row
+evaluation on every context set (on the schedule ``TrainConfig.is_eval_step`` gives: after
+every chunk, or densely early and every ``late_eval_interval`` steps later), and returns :class:`Results`: the evaluation table (one row
 per step, seed, context set and context), the per-chunk training metrics, the final state,
 each seed's best parameters (by mean source return: what transfer loads) and timings.
 
@@ -99,7 +100,7 @@ def _progress(config: TrainConfig) -> Progress:
 
 LOOP_FIELDS = (
     "total_steps", "early_stopping_patience", "early_stopping_min_steps", "checkpoint_dir",
-    "checkpoint_interval", "resume", "progress",
+    "checkpoint_interval", "resume", "progress", "dense_eval_steps", "late_eval_interval",
 )  # fmt: skip
 """TrainConfig fields only the Python loop reads: runs differing only there share programs."""
 
@@ -203,7 +204,8 @@ class _Loop:
                                 status=status)  # fmt: skip
             while step < config.total_steps and not run.early.all_stopped():
                 step, first = self.chunk(first), False
-                status = self.evaluate(step)
+                if config.is_eval_step(step):
+                    status = self.evaluate(step)
                 bar.update(task, completed=step, rate=f"{self.rate:,.0f}", status=status)
                 interval = config.checkpoint_interval
                 if folder is not None and interval is not None and step % interval == 0:

@@ -85,7 +85,14 @@ class TrainConfig:
     """Environment steps per seed; a multiple of eval_interval (in a study: the source runs';
     target_steps sets the transfer and scratch runs')."""
     eval_interval: int = 1_000
-    """Environment steps per jitted chunk; the agent is evaluated after each one."""
+    """Environment steps per jitted chunk; the agent is evaluated after each one (with
+    ``late_eval_interval``: only during the first ``dense_eval_steps``)."""
+    dense_eval_steps: int = 0
+    """With ``late_eval_interval``: the first steps, evaluated after every chunk."""
+    late_eval_interval: int | None = None
+    """After ``dense_eval_steps``, evaluate every this many steps (a multiple of
+    eval_interval), e.g. every 250 steps for the first 5,000, then every 2,500; None:
+    after every chunk throughout. The final step is always evaluated."""
     eval_episodes: int = 10
     """Greedy evaluation episodes per context and context set."""
     num_seeds: int = 1
@@ -109,7 +116,7 @@ class TrainConfig:
         check_fields(
             self, "train", counts=("total_steps", "eval_interval", "eval_episodes", "num_seeds",
                                    "gnn_depth", "gnn_hidden", "gnn_heads"),
-            nonnegative_counts=("early_stopping_min_steps",),
+            nonnegative_counts=("early_stopping_min_steps", "dense_eval_steps"),
             fractions=("shaping_gamma",), finite=("rm_reward_scale",),
         )  # fmt: skip
         if not 0.0 <= self.gnn_dropout < 1.0:
@@ -129,6 +136,12 @@ class TrainConfig:
         interval = self.checkpoint_interval
         if interval is not None and (interval < 1 or interval % self.eval_interval):
             raise ValueError(f"checkpoint_interval={interval}: a multiple of eval_interval")
+        late = self.late_eval_interval
+        if late is not None and (
+            not isinstance(late, int) or late < 1 or late % self.eval_interval
+        ):
+            raise ValueError(f"train late_eval_interval={late!r}: None or a multiple of "
+                             f"eval_interval={self.eval_interval}")  # fmt: skip
         if self.geco_frozen and not self.geco:
             raise ValueError("geco_frozen needs geco=True (it freezes the GECO embedding)")
         if isinstance(self.algo, QLearningConfig) and self.geco:
@@ -155,6 +168,13 @@ class TrainConfig:
         ``rm_reward_scale`` (RM rewards are of order 1), else ``algo.reward_scale`` (sized
         for the env's rewards, e.g. Multi-Taxi's -1 / +100)."""
         return self.rm_reward_scale if self.reward_shaping else self.algo.reward_scale
+
+    def is_eval_step(self, step: int) -> bool:
+        """Whether the run evaluates after the chunk that ends at ``step`` (step 0 always)."""
+        late = self.late_eval_interval
+        if late is None or step <= self.dense_eval_steps or step >= self.total_steps:
+            return True
+        return (step - self.dense_eval_steps) % late == 0
 
     @property
     def num_chunks(self) -> int:

@@ -5,7 +5,9 @@ Such a study's manifest holds the flat form. :func:`study_identity` gives the id
 study is opened with: the nested ``to_dict`` for new folders and new-style manifests; for an
 old folder the flat form these options would have had then, when they can be written in it
 (a DQN preset, the GNN and schedule fields the old form had) and equal it, so the old study
-resumes; otherwise a :class:`StoreError` that says what differs.
+resumes; otherwise a :class:`StoreError` that says what differs. A new-style manifest made
+before a field was added lacks it: the identity leaves out such fields while they are at
+their defaults (:func:`without_new_defaults`), so that study resumes too.
 """
 
 from __future__ import annotations
@@ -53,8 +55,10 @@ def study_identity(config: ExperimentConfig, folder: Path) -> dict[str, Any]:
         stored = json.loads((folder / MANIFEST).read_text())["config"]
     except (FileNotFoundError, NotADirectoryError, KeyError, ValueError, TypeError):
         return config.to_dict()  # no (readable) manifest: the store decides
-    if not isinstance(stored, dict) or "train" in stored:
+    if not isinstance(stored, dict):
         return config.to_dict()
+    if "train" in stored:
+        return without_new_defaults(config.to_dict(), stored, defaults_like(config))
     flat = flat_form(config)
     same = flat is not None and canonical_json(flat) == canonical_json(stored)
     if not same:
@@ -66,3 +70,28 @@ def study_identity(config: ExperimentConfig, folder: Path) -> dict[str, Any]:
                          f"(flat config: seeds, source_steps, preset); {why}; pass the options "
                          "it was made with to resume it, or choose another --out")  # fmt: skip
     return flat  # type: ignore[return-value]
+
+
+def defaults_like(config: ExperimentConfig) -> dict[str, Any]:
+    """The dict of a default study with ``config``'s algorithm at its class's defaults."""
+    algo = type(config.train.algo)()
+    train = dataclasses.replace(TrainConfig(), algo=algo)
+    return dataclasses.replace(ExperimentConfig(), train=train).to_dict()
+
+
+def without_new_defaults(
+    new: dict[str, Any], stored: dict[str, Any], defaults: dict[str, Any]
+) -> dict[str, Any]:
+    """``new`` without the keys a stored manifest lacks and ``new`` holds at their default:
+    fields added since the study was made, whose default is the behaviour it was made with,
+    so that it still resumes (any other difference stays, and the store names it)."""
+    out = {}
+    for key, value in new.items():
+        default = defaults.get(key) if isinstance(defaults, dict) else None
+        if key not in stored:
+            if canonical_json(value) == canonical_json(default):
+                continue
+        elif isinstance(value, dict) and isinstance(stored[key], dict):
+            value = without_new_defaults(value, stored[key], default or {})
+        out[key] = value
+    return out
