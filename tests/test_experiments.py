@@ -61,10 +61,10 @@ def test_presets_match_the_paper_figures() -> None:
         15,
     )
     assert fig3.all_variants() == ("AS+RS", "AS+RS+GECO")
-    assert (
-        PRESETS["fig6"].context_space == "changing-entities"
-        and PRESETS["fig6"].train.num_seeds == 5
-    )
+    fig6 = PRESETS["fig6"]
+    assert (fig6.context_space, fig6.train.num_seeds) == ("changing-entities", 5)
+    assert (fig6.sector_sizes, fig6.source_sizes) == (("whole", "2", "1"), (1, 2, 5, 10))
+    assert fig6.all_variants() == ("plain", "GECO")
     assert PRESETS["fig8"].all_variants() == ("AS+RS+GECO", "AS+RS+GECO@mean")
     small = quick(fig3)
     assert small.train.num_seeds == 4 and small.source_sizes == (1, 10)

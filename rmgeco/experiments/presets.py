@@ -42,7 +42,7 @@ PRESETS: dict[str, Study] = {
         _FIG3,
         name="fig6",
         context_space="changing-entities",
-        sector_sizes=("1",),
+        sector_sizes=("whole", "2", "1"),  # the paper's panels a-c: 3-, 6-, 18-state RMs
         variants=("plain", "GECO"),
         source_sizes=(1, 2, 5, 10),
         train=_train(_FIG3, num_seeds=5),
