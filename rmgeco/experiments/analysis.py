@@ -18,7 +18,7 @@ way per source context: ``source_time_to_threshold``, ``source_auc`` and ``sourc
 from __future__ import annotations
 
 from collections import defaultdict
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
 import numpy as np
@@ -62,32 +62,37 @@ def _bounds(contexts: ContextSet, which: str) -> Bounds:
 def curves(rows: Iterable[dict[str, Any]], bounds: tuple[np.ndarray, np.ndarray]) -> dict:
     """``{(phase, sector, variant, n): (steps [T], scores [S, T])}``: normalised target
     curves, each seed's the mean over target contexts."""
-    table: dict[tuple, dict[tuple[int, int], list[float]]] = defaultdict(lambda: defaultdict(list))
-    worst, optimal = bounds
-    for row in rows:
-        if row["context_set"] != "target" or row["phase"] == "source":
-            continue
-        key = (row["phase"], str(row["sector_size"]), row["variant"], int(row["source_size"]))
-        c = int(row["context"])
-        score = m.normalise(row["return"], worst[c], optimal[c])
-        table[key][(int(row["seed"]), int(row["step"]))].append(float(score))
-    return {key: _seed_curves(cells) for key, cells in table.items()}
+    return _normalised_curves(
+        rows, lambda r: r["context_set"] == "target" and r["phase"] != "source",
+        lambda r: (r["phase"], str(r["sector_size"]), r["variant"], int(r["source_size"])),
+        lambda r: bounds,
+    )  # fmt: skip
 
 
 def source_curves(rows: Iterable[dict[str, Any]], bounds: dict[tuple[str, int], Bounds]) -> dict:
     """``{(sector, variant, n): (steps [T], scores [S, T])}``: the source runs' normalised
     curves on their own source contexts, each seed's the mean over them."""
-    table: dict[Key, dict[tuple[int, int], list[float]]] = defaultdict(lambda: defaultdict(list))
+    return _normalised_curves(
+        rows, lambda r: r["phase"] == "source" and r["context_set"] == "source",
+        lambda r: (str(r["sector_size"]), r["variant"], int(r["source_size"])),
+        lambda r: bounds[(str(r["sector_size"]), int(r["source_size"]))],
+    )  # fmt: skip
+
+
+def _normalised_curves(
+    rows: Iterable[dict[str, Any]], keep: Callable[[dict[str, Any]], bool],
+    key_of: Callable[[dict[str, Any]], tuple], bounds_of: Callable[[dict[str, Any]], Bounds],
+) -> dict:  # fmt: skip
+    """The kept rows' scores, normalised by their context's bounds, grouped by ``key_of``
+    into per-seed curves (:func:`_seed_curves`)."""
+    table: dict[tuple, dict[tuple[int, int], list[float]]] = defaultdict(lambda: defaultdict(list))
     for row in rows:
-        if row["phase"] != "source" or row["context_set"] != "source":
+        if not keep(row):
             continue
-        sector, n = str(row["sector_size"]), int(row["source_size"])
-        worst, optimal = bounds[(sector, n)]
+        worst, optimal = bounds_of(row)
         c = int(row["context"])
         score = m.normalise(row["return"], worst[c], optimal[c])
-        table[(sector, row["variant"], n)][(int(row["seed"]), int(row["step"]))].append(
-            float(score)
-        )
+        table[key_of(row)][(int(row["seed"]), int(row["step"]))].append(float(score))
     return {key: _seed_curves(cells) for key, cells in table.items()}
 
 
