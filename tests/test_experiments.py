@@ -41,7 +41,7 @@ def test_plan_runs_each_transfer_after_its_source() -> None:
 def test_config_errors_name_the_bad_value() -> None:
     with pytest.raises(ValueError, match="unknown modifications \\['XYZ'\\]"):
         ExperimentConfig(variants=("AS+XYZ",))
-    with pytest.raises(ValueError, match="a readout needs GECO"):
+    with pytest.raises(ValueError, match="a readout or GNN option needs GECO"):
         ExperimentConfig(variants=("AS+RS@mean",))
     with pytest.raises(ValueError, match="target_steps=1000 must be a multiple"):
         ExperimentConfig(target_steps=1000, train=TrainConfig(eval_interval=300, total_steps=900))

@@ -171,3 +171,24 @@ def test_colour_by_source_size_with_several_sectors(tmp_path: Path) -> None:
     assert len(axes[3].lines) == 4 + 2
     with pytest.raises(ValueError, match="colour_by"):
         encoding(rows, colour_by="seed")
+
+
+def test_an_ablation_colours_its_variants(tmp_path: Path) -> None:
+    from rmgeco.experiments.plots import metrics_figure
+
+    grid = (("AS+RS", "AS+RS+GECO", "AS+RS+GECO,depth=6"), ("1x1",), (10,))
+    store = build(tmp_path / "s", *grid, metrics=metric_rows(*grid))
+    rows = store.read_evals()
+    enc = encoding(rows)
+    assert enc.colour_axis == "variant" and enc.rows == [(10, "1x1")]
+    left, right = curves_figure(rows).get_axes()
+    assert "sector 1x1, 10 source contexts" in left.get_title()
+    lines = {line.get_label(): line for line in left.lines}
+    assert set(lines) == set(grid[0])
+    colours = [lines[v].get_color() for v in grid[0]]
+    assert not any(same_color(a, b) for i, a in enumerate(colours) for b in colours[i + 1 :])
+    assert lines["AS+RS"].get_linestyle() == ":" and lines["AS+RS+GECO"].get_linestyle() == "-"
+    assert len(right.lines) == 3 + 3  # transfer, and each variant's scratch
+    js = metrics_figure(store.read_metrics(), rows).get_axes()[0]
+    assert len(js.containers) == 3
+    assert encoding(rows, colour_by="source_size").colour_axis == "source_size"

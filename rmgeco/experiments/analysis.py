@@ -27,6 +27,7 @@ from rmgeco.core.contexts import ContextSet
 from rmgeco.experiments import metrics as m
 from rmgeco.experiments.config import ExperimentConfig, sector_label
 from rmgeco.experiments.protocol import context_set
+from rmgeco.experiments.variants import baseline_name
 
 METRICS = ("jumpstart", "time_to_threshold", "transfer_ratio", "auc", "final")
 SOURCE_METRICS = ("source_time_to_threshold", "source_auc", "source_final")
@@ -148,12 +149,6 @@ def _finite(values: Any) -> np.ndarray:
     return np.asarray(values, np.float64)
 
 
-def _baseline(variant: str) -> str:
-    mods = variant.partition("@")[0]
-    names = [x for x in mods.split("+") if x not in ("GECO", "GECOUPT")]
-    return "+".join(names) or "plain"
-
-
 def metric_rows(per_seed: dict[Key, dict[str, Any]]) -> list[dict[str, Any]]:
     """``metrics.csv`` rows: variant, metric, statistic, value, sector_size, source_size."""
     rows = []
@@ -167,7 +162,7 @@ def metric_rows(per_seed: dict[Key, dict[str, Any]]) -> list[dict[str, Any]]:
                 stats = m.summarise(data)
             if isinstance(values[metric], m.TimeToThreshold):
                 stats["censored"] = int(values[metric].censored.sum())
-            baseline = (sector, _baseline(variant), n)
+            baseline = (sector, baseline_name(variant), n)
             if baseline != (sector, variant, n) and metric in per_seed.get(baseline, {}):
                 other = _finite(per_seed[baseline][metric])
                 x, y = (other, data) if metric.endswith("time_to_threshold") else (data, other)

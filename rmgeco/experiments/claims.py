@@ -23,6 +23,7 @@ boost in jumpstart and time-to-threshold with more than one source context.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -30,6 +31,7 @@ from typing import Any, Literal
 import numpy as np
 
 from rmgeco.experiments import metrics as m
+from rmgeco.experiments.variants import parse_variant
 
 Direction = Literal["higher", "lower", "par"]
 PAR_MARGIN = 0.1
@@ -108,22 +110,16 @@ def _pairs(claim: Claim, per_seed: Mapping[Key, Any]) -> list[tuple[Key, Key]]:
     """(GECO variant, its baseline) keys the claim compares, where its scope holds."""
     pairs = []
     for key in sorted(per_seed):
-        sector, variant, n = key
-        mods, _, readout = variant.partition("@")
-        names = mods.split("+")
-        if "GECO" not in names or not claim.scope(sector, n):
-            continue
+        sector, name, n = key
+        variant = parse_variant(name)
+        if "GECO" not in variant.mods or not variant.is_default_gnn or not claim.scope(sector, n):
+            continue  # claims are about GECO with the study's GNN and the current readout
         if claim.baseline == "mean readout":
-            if readout not in ("", "current"):
-                continue
-            other = (sector, f"{mods}@mean", n)
-        elif readout not in ("", "current"):
-            continue
+            other = (sector, dataclasses.replace(variant, readout="mean").name, n)
+        elif variant.baseline.name == claim.baseline:
+            other = (sector, variant.baseline.name, n)
         else:
-            rest = "+".join(x for x in names if x != "GECO") or "plain"
-            if rest != claim.baseline:
-                continue
-            other = (sector, rest, n)
+            continue
         if other in per_seed and claim.metric in per_seed[key]:
             pairs.append((key, other))
     return pairs

@@ -17,9 +17,9 @@ from typing import Annotated, Any, Literal
 import tyro
 
 from rmgeco.agents.config import QLearningConfig
-from rmgeco.agents.mods import mod_fields, variant_name
 from rmgeco.agents.train_config import TrainConfig
 from rmgeco.core.task import parse_resolution
+from rmgeco.experiments.variants import canonical, parse_variant
 from rmgeco.registry import domain_of, get_context_space
 
 TransferFrom = Literal["best", "final"]
@@ -48,7 +48,8 @@ class ExperimentConfig:
     """RM resolutions: sector sides in cells, or 'whole' (the paper's 3 / 6 / 18 states)."""
     variants: tuple[str, ...] = ("AS+RS", "AS+RS+GECO")
     """Modification sets, each 'plain' or names joined by '+' (AS, RS, GECO, GECOUPT, CRM); a GECO
-    variant may name its readout after '@' (fig8: 'AS+RS+GECO@mean')."""
+    variant may name its readout after '@' (fig8: 'AS+RS+GECO@mean') and its own GNN after
+    commas ('AS+RS+GECO,layer=gine,depth=6'; keys layer, depth, hidden, heads)."""
     source_sizes: tuple[int, ...] = (1, 5, 10)
     """Source-set sizes (number of source contexts) to transfer from."""
     num_target: int = 1
@@ -94,32 +95,23 @@ class ExperimentConfig:
             self.train_config(variant, "source")  # each run's config is valid (e.g. CRM+pqn)
 
     def all_variants(self) -> tuple[str, ...]:
-        """The variants' canonical names (``"rs+as"`` -> ``"AS+RS"``), readout kept."""
-        names = []
-        for variant in self.variants:
-            mods, at, readout = variant.partition("@")
-            if at and readout not in ("current", "mean", "both"):
-                raise ValueError(f"variant {variant!r}: readout {readout!r}; allowed: "
-                                 "current, mean, both")  # fmt: skip
-            if at and "GECO" not in variant_name(mods):
-                raise ValueError(f"variant {variant!r}: a readout needs GECO or GECOUPT")
-            names.append(variant_name(mods) + (f"@{readout}" if at else ""))
+        """The variants' canonical names (``"rs+as"`` -> ``"AS+RS"``, see
+        :mod:`rmgeco.experiments.variants`)."""
+        names = [canonical(variant) for variant in self.variants]
         if len(set(names)) < len(names):
             raise ValueError(f"variants {self.variants} name one variant twice")
         return tuple(names)
 
     def train_config(self, variant: str, phase: str) -> TrainConfig:
         """The TrainConfig of one run: ``phase`` 'source', 'transfer' or 'scratch'."""
-        mods, _, readout = variant.partition("@")
         algo = self.train.algo
         if phase == "transfer" and not self.restart_epsilon and not isinstance(
                 algo, QLearningConfig):  # fmt: skip
             algo = dataclasses.replace(algo, epsilon_start=algo.epsilon_end)
         return dataclasses.replace(
             self.train, algo=algo,
-            gnn_readout=readout or self.train.gnn_readout,  # type: ignore[arg-type]
             total_steps=self.train.total_steps if phase == "source" else self.target_steps,
-            **mod_fields(mods),
+            **parse_variant(variant).train_fields(),
         )  # fmt: skip
 
     def to_dict(self) -> dict[str, Any]:

@@ -5,7 +5,8 @@ Curves: one row per value of the row axis, source training on the source context
 training on the target after transfer (right, with the from-scratch baseline as thin lines);
 the mean over seeds of the mean return over contexts, with a 95 % percentile-bootstrap band
 over seeds. Encoding: colour by sector size when there are several, else by source-set size
-(the row axis is the other one); solid lines with GECO (or GECOUPT), dotted without. Metrics:
+(the row axis is the other one), or by variant for an ablation (one sector size, one
+source-set size, more than two variants: one row); solid lines with GECO (or GECOUPT), dotted without. Metrics:
 jumpstart, time to threshold and transfer ratio from ``metrics.csv``, mean with its CI.
 A learning study (``office-crm``) gets its percentile curves instead, ``learning``
 (:mod:`rmgeco.experiments.learning_plot`). No pyplot: figures are drawn with the Agg canvas
@@ -68,24 +69,49 @@ def _sector_order(sector: str) -> tuple[int, float, str]:
 class Encoding:
     """Which axis is coloured, which makes the rows, and each value's colour and label."""
 
-    colour_axis: str  # "sector_size" or "source_size"
+    colour_axis: str  # "sector_size", "source_size" or "variant"
     row_axis: str
-    rows: list[Any]
+    rows: list[Any]  # sector sizes, source sizes, or (source size, sector) pairs
     colours: dict[Any, str]
     labels: dict[Any, str]  # legend labels of the colours
     styles: dict[str, Any]  # variant -> matplotlib line style
     sectors: dict[str, str]  # sector size -> its name
 
     def label(self, axis: str, value: Any) -> str:
-        """A row title: a sector size's name or ``5 source contexts``."""
+        """A row title: a sector size's name, ``5 source contexts``, or both."""
         if axis == "sector_size":
             return self.sectors.get(value, str(value))
-        return f"{value} source context{'' if value == 1 else 's'}"
+        if axis == "source_size":
+            return f"{value} source context{'' if value == 1 else 's'}"
+        size, sector = value
+        return f"{self.sectors.get(sector, str(sector))}, {self.label('source_size', size)}"
 
-    def keys(self, row: Any, colour: Any) -> tuple[int, str]:
-        """(source_size, sector_size) of one row's curve of one colour."""
-        both = {self.row_axis: row, self.colour_axis: colour}
-        return int(both["source_size"]), both["sector_size"]
+    def lines(self, row: Any) -> list[Curve]:
+        """The curves of one row: one per colour and variant, or one per variant when the
+        variants are coloured."""
+        if self.colour_axis == "variant":
+            size, sector = row
+            return [Curve(v, size, sector, self.colours[v], self.styles[v], v)
+                    for v in self.styles]  # fmt: skip
+        curves = []
+        for colour in self.colours:
+            both = {self.row_axis: row, self.colour_axis: colour}
+            size, sector = int(both["source_size"]), both["sector_size"]
+            curves += [Curve(v, size, sector, self.colours[colour], self.styles[v],
+                             f"{v}, {self.labels[colour]}") for v in self.styles]  # fmt: skip
+        return curves
+
+
+@dataclass(frozen=True)
+class Curve:
+    """One line of a panel: which runs, and how it is drawn."""
+
+    variant: str
+    source_size: int
+    sector: str
+    colour: str
+    style: Any
+    label: str
 
 
 def _sector_label(sector: str, states: Mapping[str, int]) -> str:
@@ -100,8 +126,9 @@ def encoding(rows: Sequence[Row], colour_by: str | None = None) -> Encoding:
     """The encoding of evaluation rows (see the module docstring); ``colour_by``
     (``"sector_size"`` or ``"source_size"``) overrides the automatic choice. An optional
     ``rm_states`` column (the RM's state count) names sector sizes by their state counts."""
-    if colour_by not in (None, "sector_size", "source_size"):
-        raise ValueError(f"colour_by is 'sector_size' or 'source_size', not {colour_by!r}")
+    if colour_by not in (None, "sector_size", "source_size", "variant"):
+        raise ValueError(f"colour_by is 'sector_size', 'source_size' or 'variant', not "
+                         f"{colour_by!r}")  # fmt: skip
     trained = [r for r in rows if r["phase"] != "scratch"] or list(rows)
     sectors = sorted({_sector(r["sector_size"]) for r in trained}, key=_sector_order)
     sizes = sorted({int(r["source_size"]) for r in trained if r["source_size"]})
@@ -111,6 +138,12 @@ def encoding(rows: Sequence[Row], colour_by: str | None = None) -> Encoding:
     solid, dotted = iter(("-", "--") * 9), iter((":", (0, (1, 4)), "-.") * 9)
     styles: dict[str, Any] = {v: next(solid if is_geco(v) else dotted) for v in variants}
     names = {s: _sector_label(s, states) for s in sectors}
+    if colour_by is None and len(sectors) == 1 and len(sizes) <= 1 and len(variants) > 2:
+        colour_by = "variant"  # an ablation: one cell, many variants
+    if colour_by == "variant":
+        colours = {v: PALETTE[i % len(PALETTE)] for i, v in enumerate(variants)}
+        cells = [(n, s) for s in sectors for n in sizes or [0]]
+        return Encoding("variant", "cell", cells, colours, {v: v for v in variants}, styles, names)
     if (colour_by or ("sector_size" if len(sectors) > 1 else "source_size")) == "sector_size":
         free = [c for c in PALETTE if c not in SECTOR_COLOURS.values()]
         colours = {s: SECTOR_COLOURS.get(s) or free.pop(0) for s in sectors}
@@ -164,10 +197,22 @@ def _draw(ax: Axes, runs: Any, colour: Any, style: Any, label: str, band: bool =
         ax.fill_between(steps, low, high, color=colour, alpha=0.15, linewidth=0)
 
 
+def _pale(colour: str) -> Any:
+    return 0.5 * (np.array(to_rgb(colour)) + 0.5)
+
+
+def _scratch_lines(enc: Encoding, row: Any) -> list[tuple[str, str, Any]]:
+    """(variant, sector, colour) of the from-scratch baselines drawn in one row."""
+    if enc.colour_axis == "variant":
+        return [(v, row[1], _pale(c)) for v, c in enc.colours.items()]
+    if enc.colour_axis == "sector_size":
+        return [(v, s, _pale(c)) for s, c in enc.colours.items() for v in enc.styles]
+    return [(v, row, "grey") for v in enc.styles]
+
+
 def curves_figure(rows: Sequence[Row], colour_by: str | None = None) -> Figure:
     """The curves figure of evaluation rows: per row, source (left) and target (right)."""
     enc, index = encoding(rows, colour_by), _index(rows)
-    variants = list(enc.styles)
     fig = Figure(figsize=(11.0, 3.3 * len(enc.rows) + 0.8), layout="constrained")
     FigureCanvasAgg(fig)
     axes = fig.subplots(len(enc.rows), 2, squeeze=False)
@@ -175,27 +220,27 @@ def curves_figure(rows: Sequence[Row], colour_by: str | None = None) -> Figure:
         title = enc.label(enc.row_axis, row)
         left.set_title(f"{title}: source training, source contexts", fontsize=10)
         right.set_title(f"{title}: after transfer, target context", fontsize=10)
-        for colour in enc.colours:
-            size, sector = enc.keys(row, colour)
-            for v in variants:
-                name = f"{v}, {enc.labels[colour]}"
-                c, ls = enc.colours[colour], enc.styles[v]
-                _draw(left, index.get(("source", "source", v, size, sector)), c, ls, name)
-                _draw(right, index.get(("transfer", "target", v, size, sector)), c, ls, name)
-        scratch = list(enc.colours) if enc.colour_axis == "sector_size" else [None]
-        for colour in scratch:
-            sector = row if colour is None else colour
-            grey = "grey" if colour is None else 0.5 * (np.array(to_rgb(enc.colours[colour])) + 0.5)
-            for v in variants:
-                _draw(right, index.get(("scratch", "target", v, 0, sector)), grey, enc.styles[v],
-                      f"scratch: {v}, {enc.sectors[sector]}", band=False, width=0.9)  # fmt: skip
+        for line in enc.lines(row):
+            v, size, sector = line.variant, line.source_size, line.sector
+            _draw(left, index.get(("source", "source", v, size, sector)), line.colour,
+                  line.style, line.label)  # fmt: skip
+            _draw(right, index.get(("transfer", "target", v, size, sector)), line.colour,
+                  line.style, line.label)  # fmt: skip
+        for v, sector, grey in _scratch_lines(enc, row):
+            _draw(right, index.get(("scratch", "target", v, 0, sector)), grey, enc.styles[v],
+                  f"scratch: {v}, {enc.sectors[sector]}", band=False, width=0.9)  # fmt: skip
         for ax in (left, right):
             ax.set_xlabel("environment steps")
             ax.set_ylabel("average return")
             ax.grid(alpha=0.3)
-    handles = [Line2D([], [], color=c, linewidth=2, label=enc.labels[k])
-               for k, c in enc.colours.items()]  # fmt: skip
-    handles += [Line2D([], [], color="black", linestyle=s, label=v) for v, s in enc.styles.items()]
+    if enc.colour_axis == "variant":
+        handles = [Line2D([], [], color=enc.colours[v], linestyle=s, linewidth=2, label=v)
+                   for v, s in enc.styles.items()]  # fmt: skip
+    else:
+        handles = [Line2D([], [], color=c, linewidth=2, label=enc.labels[k])
+                   for k, c in enc.colours.items()]  # fmt: skip
+        handles += [Line2D([], [], color="black", linestyle=s, label=v)
+                    for v, s in enc.styles.items()]  # fmt: skip
     handles.append(Line2D([], [], color="grey", linewidth=0.9, label="from scratch on target"))
     fig.legend(handles=handles, loc="outside upper center", ncols=min(len(handles), 6))
     return fig
@@ -212,8 +257,7 @@ def metrics_figure(
         size = int(r.get("source_size") or 0)
         key = (r["metric"], str(r["variant"]), _sector(r.get("sector_size")), size)
         stats[key][r["statistic"]] = float(r["value"]) if r["value"] is not None else np.nan
-    combos = [(c, v) for c in enc.colours for v in enc.styles]
-    width = 0.8 / max(len(combos), 1)
+    width = 0.8 / max(len(enc.lines(enc.rows[0])) if enc.rows else 1, 1)
     markers = {v: "os^Dv"[i % 5] for i, v in enumerate(enc.styles)}
     fig = Figure(figsize=(5.0 * len(CHART), 4.2), layout="constrained")
     FigureCanvasAgg(fig)
@@ -221,16 +265,16 @@ def metrics_figure(
                                    strict=True):  # fmt: skip
         censored = skipped = 0
         for g, row in enumerate(enc.rows):
-            for j, (colour, v) in enumerate(combos):
-                size, sector = enc.keys(row, colour)
-                s = stats.get((metric, v, sector, size), {})
-                x, m = g + (j - (len(combos) - 1) / 2) * width, s.get("mean", np.nan)
+            lines = enc.lines(row)
+            for j, line in enumerate(lines):
+                v, c = line.variant, line.colour
+                s = stats.get((metric, v, line.sector, line.source_size), {})
+                x, m = g + (j - (len(lines) - 1) / 2) * width, s.get("mean", np.nan)
                 if not np.isfinite(m):
                     skipped += bool(s)
                     continue
                 lo, hi = s.get("ci_low", m), s.get("ci_high", m)
                 err = [[m - lo if np.isfinite(lo) else 0], [hi - m if np.isfinite(hi) else 0]]
-                c = enc.colours[colour]
                 ax.errorbar([x], [m], yerr=err, fmt=markers[v], color=c, capsize=2,
                             markerfacecolor=c if is_geco(v) else "white")  # fmt: skip
                 cens = int(s.get("censored") or 0)
@@ -246,10 +290,12 @@ def metrics_figure(
         if metric != "time_to_threshold":
             ax.axhline(0.0, color="grey", linewidth=0.8)
         ax.grid(alpha=0.3, axis="y")
-    handles = [Line2D([], [], color=c, marker="o", linestyle="", label=enc.labels[k])
-               for k, c in enc.colours.items()]  # fmt: skip
-    handles += [Line2D([], [], color="black", marker=markers[v], linestyle="", label=v,
-                       markerfacecolor="black" if is_geco(v) else "white") for v in enc.styles]  # fmt: skip
+    handles = [] if enc.colour_axis == "variant" else [
+        Line2D([], [], color=c, marker="o", linestyle="", label=enc.labels[k])
+        for k, c in enc.colours.items()]  # fmt: skip
+    black = {v: enc.colours[v] if enc.colour_axis == "variant" else "black" for v in enc.styles}
+    handles += [Line2D([], [], color=black[v], marker=markers[v], linestyle="", label=v,
+                       markerfacecolor=black[v] if is_geco(v) else "white") for v in enc.styles]  # fmt: skip
     fig.legend(handles=handles, loc="outside upper center", ncols=min(len(handles), 6))
     return fig
 

@@ -26,8 +26,24 @@ Study = ExperimentConfig | LearningStudy
 _FIG3 = ExperimentConfig(
     name="fig3", setting="gn", context_space="obstacles", sector_sizes=("whole", "2", "1"),
     variants=("AS+RS", "AS+RS+GECO"), source_sizes=(1, 5, 10), target_steps=30_000,
-    train=TrainConfig(num_seeds=15, total_steps=60_000, eval_interval=2_500, eval_episodes=10),
+    # Evaluations every 250 steps for the first 5,000 of every run (a target is learnt from
+    # scratch in about 10,000), then every 2,500: TT resolves to 250 steps where it falls.
+    train=TrainConfig(num_seeds=15, total_steps=60_000, eval_episodes=10, eval_interval=250,
+                      dense_eval_steps=5_000, late_eval_interval=2_500),
 )  # fmt: skip
+
+
+FIG7_ABLATION = (
+    "AS+RS",  # blind to the context: the baseline
+    "AS+RS+GECO",  # the paper's GECO: 3 GAT layers, the current state's embedding
+    "AS+RS+GECO,depth=6",  # the receptive field: 6 hops reach across the 4x4 grid
+    "AS+RS+GECO,layer=gatv2",
+    "AS+RS+GECO,layer=gine",  # edge features (shaped rewards) in the messages, not only weights
+    "AS+RS+GECO@both",  # the current state's embedding and the mean over states
+    "AS+GECO",  # without shaping
+)
+"""Why Fig. 7 shows no GECO effect: its 1x1 cell from 10 sources, one change per variant,
+sources trained twice as long (docs/experiments.md)."""
 
 
 def _train(config: ExperimentConfig, **fields: Any) -> TrainConfig:
@@ -49,6 +65,15 @@ PRESETS: dict[str, Study] = {
     ),
     "fig7": dataclasses.replace(_FIG3, name="fig7", context_space="fixed-entities"),
     "fig8": dataclasses.replace(_FIG3, name="fig8", variants=("AS+RS+GECO", "AS+RS+GECO@mean")),
+    "fig7-ablation": dataclasses.replace(
+        _FIG3,
+        name="fig7-ablation",
+        context_space="fixed-entities",
+        sector_sizes=("1",),
+        source_sizes=(10,),
+        variants=FIG7_ABLATION,
+        train=_train(_FIG3, num_seeds=10, total_steps=120_000),
+    ),
     **{
         f"settings-{setting}": dataclasses.replace(
             _FIG3,
