@@ -27,8 +27,8 @@ test: $(STAMP)
 	RMGECO_XLA_CACHE=$(CURDIR)/.pytest_cache/xla $(BIN)/pytest -q -n 2
 
 lint: $(STAMP)
-	$(BIN)/ruff check rmgeco tests benchmarks
-	$(BIN)/ruff format --check rmgeco tests benchmarks
+	$(BIN)/ruff check rmgeco tests benchmarks examples
+	$(BIN)/ruff format --check rmgeco tests benchmarks examples
 	$(BIN)/mypy rmgeco
 
 bench: $(STAMP)

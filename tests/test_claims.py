@@ -83,3 +83,15 @@ def test_the_readout_and_fig6_claims_pick_their_own_baselines() -> None:
     rows = {(r["claim"], r["variant"], r["baseline"]): r["word"] for r in claim_rows(per_seed)}
     assert rows == {("C5", "AS+RS+GECO@current", "AS+RS+GECO@mean"): "holds",
                     ("F6", "GECO", "plain"): "holds"}  # fmt: skip
+
+
+def test_claims_leave_variants_with_their_own_gnn_out() -> None:
+    high, low = np.full(5, 0.9), np.full(5, 0.2)
+    per_seed = {
+        ("1x1", "AS+RS+GECO,layer=gine", 10): {"jumpstart": high},
+        ("1x1", "AS+RS+GECO@both", 10): {"jumpstart": high},
+        ("1x1", "AS+RS", 10): {"jumpstart": low},
+    }
+    assert claim_rows(per_seed) == []
+    per_seed[("1x1", "AS+RS+GECO", 10)] = {"jumpstart": high}
+    assert [(r["claim"], r["variant"]) for r in claim_rows(per_seed)] == [("C3", "AS+RS+GECO")]

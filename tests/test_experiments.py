@@ -18,7 +18,7 @@ from rmgeco.agents.config import PQNConfig
 from rmgeco.agents.train_config import TrainConfig
 from rmgeco.cli import main
 from rmgeco.experiments.config import ExperimentConfig
-from rmgeco.experiments.presets import PRESETS, get_preset, quick
+from rmgeco.experiments.presets import FIG7_ABLATION, PRESETS, get_preset, quick
 from rmgeco.experiments.protocol import plan
 from rmgeco.experiments.store import ResultsStore, StoreError
 
@@ -66,6 +66,15 @@ def test_presets_match_the_paper_figures() -> None:
     assert (fig6.sector_sizes, fig6.source_sizes) == (("whole", "2", "1"), (1, 2, 5, 10))
     assert fig6.all_variants() == ("plain", "GECO")
     assert PRESETS["fig8"].all_variants() == ("AS+RS+GECO", "AS+RS+GECO@mean")
+    ablation = PRESETS["fig7-ablation"]
+    assert ablation.all_variants() == FIG7_ABLATION  # written canonical
+    assert (ablation.context_space, ablation.sector_sizes, ablation.source_sizes) == (
+        "fixed-entities", ("1",), (10,))  # fmt: skip
+    layers = {v: ablation.train_config(v, "source") for v in FIG7_ABLATION}
+    assert layers["AS+RS+GECO,layer=gine"].gnn_layer == "gine"
+    assert layers["AS+RS+GECO,depth=6"].gnn_depth == 6 and layers["AS+RS+GECO"].gnn_depth == 3
+    assert not layers["AS+GECO"].reward_shaping and layers["AS+GECO"].geco
+    assert fig3.train.is_eval_step(250) and not fig3.train.is_eval_step(5_250)
     small = quick(fig3)
     assert small.train.num_seeds == 4 and small.source_sizes == (1, 10)
     assert small.sector_sizes == ("whole", "1") and small.train.total_steps <= 20_000

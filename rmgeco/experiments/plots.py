@@ -6,11 +6,11 @@ training on the target after transfer (right, with the from-scratch baseline as 
 the mean over seeds of the mean return over contexts, with a 95 % percentile-bootstrap band
 over seeds. Encoding: colour by sector size when there are several, else by source-set size
 (the row axis is the other one), or by variant for an ablation (one sector size, one
-source-set size, more than two variants: one row); solid lines with GECO (or GECOUPT), dotted without. Metrics:
-jumpstart, time to threshold and transfer ratio from ``metrics.csv``, mean with its CI.
-A learning study (``office-crm``) gets its percentile curves instead, ``learning``
-(:mod:`rmgeco.experiments.learning_plot`). No pyplot: figures are drawn with the Agg canvas
-and written atomically.
+source-set size, more than two variants: one row); solid lines with GECO (or GECOUPT), dotted
+without. Metrics: jumpstart, time to threshold and transfer ratio from ``metrics.csv``, mean
+with its CI. A learning study (``office-crm``) gets its percentile curves instead,
+``learning`` (:mod:`rmgeco.experiments.learning_plot`). No pyplot: figures are drawn with the
+Agg canvas and written atomically.
 """
 
 from __future__ import annotations
@@ -124,7 +124,7 @@ def _sector_label(sector: str, states: Mapping[str, int]) -> str:
 
 def encoding(rows: Sequence[Row], colour_by: str | None = None) -> Encoding:
     """The encoding of evaluation rows (see the module docstring); ``colour_by``
-    (``"sector_size"`` or ``"source_size"``) overrides the automatic choice. An optional
+    (``"sector_size"``, ``"source_size"`` or ``"variant"``) overrides the automatic choice. An optional
     ``rm_states`` column (the RM's state count) names sector sizes by their state counts."""
     if colour_by not in (None, "sector_size", "source_size", "variant"):
         raise ValueError(f"colour_by is 'sector_size', 'source_size' or 'variant', not "

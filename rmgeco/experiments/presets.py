@@ -1,4 +1,5 @@
-"""The paper's figures as experiment presets, plus ``settings-ap`` / ``-pd`` / ``-pdfc`` (beyond
+"""The paper's figures as experiment presets, plus ``fig7-ablation`` (why Fig. 7 shows no
+GECO effect: one change of GECO per variant), ``settings-ap`` / ``-pd`` / ``-pdfc`` (beyond
 the paper: its next step, the other task settings), ``office-tasks`` / ``office-objects``
 (transfer on the Office domain: the paper's "more complex domains"), ``office-crm`` (a
 :class:`LearningStudy`: the reward-machine literature's Office protocol, Q-learning with and

@@ -1,0 +1,49 @@
+"""The shipped Stable-Baselines3 example: DQN learns Office t1 through RewardMachineWrapper,
+and with counterfactual experiences (CounterfactualDQN) it learns sooner on the same seeds.
+
+Skipped unless the ``sb3`` extra is installed; slow (a few minutes on 2 cores)."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+PATH = Path(__file__).resolve().parents[1] / "examples" / "sb3_office.py"
+
+
+@pytest.fixture(scope="module")
+def example():
+    spec = importlib.util.spec_from_file_location("sb3_office", PATH)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules.setdefault("sb3_office", module)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_crm_rows_go_into_the_replay_buffer(example) -> None:
+    from rmgeco.wrappers.sb3 import CounterfactualDQN
+
+    env = example.make_env("t1", 20, counterfactual=True)
+    model = CounterfactualDQN("MlpPolicy", env, learning_starts=10_000, seed=0, device="cpu")
+    model.learn(50)
+    # t1's machine has two non-terminal states: every step adds itself and one counterfactual
+    assert model.replay_buffer.size() == 100
+    rows = model.replay_buffer.observations[:100, 0]
+    rm_part = rows[:, 12 + 9 + 1 :]  # flattened in the Dict's order: obs, rm_id, rm_state
+    assert set(np.argmax(rm_part, axis=1).tolist()) == {0, 1}
+
+
+@pytest.mark.slow
+def test_dqn_learns_t1_and_crm_learns_it_sooner(example) -> None:
+    args = example.Args(total_steps=20_000, seeds=(0, 1, 2))
+    results = example.main(args)
+    assert all(step is not None for step in results["dqn+crm"])
+    plain = [step or args.total_steps for step in results["dqn"]]
+    assert sum(results["dqn+crm"]) < sum(plain)
