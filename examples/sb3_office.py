@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import gymnasium as gym
+import torch
 import tyro
 from stable_baselines3 import DQN
 from stable_baselines3.common.callbacks import BaseCallback
@@ -38,6 +39,9 @@ class Args:
     """One run per seed and algorithm, the same seeds for both."""
     max_steps: int = 100
     """Episode length before truncation."""
+    torch_threads: int = 1
+    """PyTorch's CPU threads: an MLP this small runs fastest on one (more threads contend,
+    many times slower beside other work)."""
 
 
 def make_env(task: str, max_steps: int, counterfactual: bool) -> gym.Env:
@@ -88,6 +92,7 @@ def steps_to_success(args: Args, seed: int, counterfactual: bool) -> int | None:
 
 def main(args: Args) -> dict[str, list[int | None]]:
     """Steps to success per seed, for plain DQN and with CRM."""
+    torch.set_num_threads(args.torch_threads)
     results = {name: [steps_to_success(args, seed, crm) for seed in args.seeds]
                for name, crm in (("dqn", False), ("dqn+crm", True))}  # fmt: skip
     for name, steps in results.items():

@@ -34,8 +34,8 @@ def test_crm_rows_go_into_the_replay_buffer(example) -> None:
     model = CounterfactualDQN("MlpPolicy", env, learning_starts=10_000, seed=0, device="cpu")
     model.learn(50)
     # t1's machine has two non-terminal states: every step adds itself and one counterfactual
-    assert model.replay_buffer.size() == 100
-    rows = model.replay_buffer.observations[:100, 0]
+    assert model.replay_buffer.size() == 2 * model.num_timesteps  # (rollouts of 4 steps)
+    rows = model.replay_buffer.observations[: model.replay_buffer.size(), 0]
     rm_part = rows[:, 12 + 9 + 1 :]  # flattened in the Dict's order: obs, rm_id, rm_state
     assert set(np.argmax(rm_part, axis=1).tolist()) == {0, 1}
 

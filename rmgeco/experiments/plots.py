@@ -197,6 +197,12 @@ def _draw(ax: Axes, runs: Any, colour: Any, style: Any, label: str, band: bool =
         ax.fill_between(steps, low, high, color=colour, alpha=0.15, linewidth=0)
 
 
+def _legend_columns(handles: list[Line2D]) -> int:
+    """Up to 6 columns, fewer for long labels (variant names with GNN options)."""
+    longest = max((len(str(h.get_label())) for h in handles), default=0)
+    return max(1, min(len(handles), 6, 110 // max(longest + 6, 1)))
+
+
 def _pale(colour: str) -> Any:
     return 0.5 * (np.array(to_rgb(colour)) + 0.5)
 
@@ -242,7 +248,7 @@ def curves_figure(rows: Sequence[Row], colour_by: str | None = None) -> Figure:
         handles += [Line2D([], [], color="black", linestyle=s, label=v)
                     for v, s in enc.styles.items()]  # fmt: skip
     handles.append(Line2D([], [], color="grey", linewidth=0.9, label="from scratch on target"))
-    fig.legend(handles=handles, loc="outside upper center", ncols=min(len(handles), 6))
+    fig.legend(handles=handles, loc="outside upper center", ncols=_legend_columns(handles))
     return fig
 
 
@@ -296,7 +302,7 @@ def metrics_figure(
     black = {v: enc.colours[v] if enc.colour_axis == "variant" else "black" for v in enc.styles}
     handles += [Line2D([], [], color=black[v], marker=markers[v], linestyle="", label=v,
                        markerfacecolor=black[v] if is_geco(v) else "white") for v in enc.styles]  # fmt: skip
-    fig.legend(handles=handles, loc="outside upper center", ncols=min(len(handles), 6))
+    fig.legend(handles=handles, loc="outside upper center", ncols=_legend_columns(handles))
     return fig
 
 
