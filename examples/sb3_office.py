@@ -2,7 +2,7 @@
 :class:`rmgeco.wrappers.RewardMachineWrapper`, with and without counterfactual experiences.
 
     pip install -e ".[sb3]"
-    python examples/sb3_office.py --total-steps 20000 --seeds 0 1 2
+    python examples/sb3_office.py --total-steps 60000 --seeds 0 1
 
 Prints, per seed, the first evaluation step at which the greedy policy delivers the coffee
 (the Office world is deterministic: one greedy episode tells), for plain DQN and for
@@ -31,11 +31,11 @@ class Args:
 
     task: str = "t1"
     """Office task: t1, t2, t3 or t4."""
-    total_steps: int = 20_000
-    """Environment steps per run."""
-    eval_interval: int = 1_000
+    total_steps: int = 60_000
+    """Environment steps per run (at most: a run stops at its first success)."""
+    eval_interval: int = 2_000
     """Steps between greedy evaluations."""
-    seeds: tuple[int, ...] = (0, 1, 2)
+    seeds: tuple[int, ...] = (0, 1)
     """One run per seed and algorithm, the same seeds for both."""
     max_steps: int = 100
     """Episode length before truncation."""

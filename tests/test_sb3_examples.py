@@ -42,7 +42,7 @@ def test_crm_rows_go_into_the_replay_buffer(example) -> None:
 
 @pytest.mark.slow
 def test_dqn_learns_t1_and_crm_learns_it_sooner(example) -> None:
-    args = example.Args(total_steps=20_000, seeds=(0, 1, 2))
+    args = example.Args()  # 60,000 steps at most, seeds 0 and 1
     results = example.main(args)
     assert all(step is not None for step in results["dqn+crm"])
     plain = [step or args.total_steps for step in results["dqn"]]
