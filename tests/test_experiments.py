@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 
 from rmgeco.agents.config import PQNConfig
+from rmgeco.agents.tensorboard import read_scalars
 from rmgeco.agents.train_config import TrainConfig
 from rmgeco.cli import main
 from rmgeco.experiments.config import ExperimentConfig
@@ -95,7 +96,7 @@ def test_a_folder_of_another_study_is_refused(
 @pytest.mark.slow
 def test_smoke_study_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     out = tmp_path / "smoke"
-    args = ["reproduce", "smoke", "--out", str(out), "--source-sizes", "1"]
+    args = ["reproduce", "smoke", "--out", str(out), "--source-sizes", "1", "--log", "tensorboard"]
     assert main(args) == 0
     printed = capsys.readouterr().out
     assert "| whole | AS+RS+GECO | 1 |" in printed and "rmgeco plot" in printed
@@ -124,6 +125,14 @@ def test_smoke_study_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture) -
     assert names == ["| C1", "| C2", "| C4"]
     assert main(["plot", str(out)]) == 0
     assert (out / "plots" / "curves.png").stat().st_size > 10_000
+    # TensorBoard: every run, every seed; a transfer's target is the store's target
+    units = {p.name for p in (out / "tensorboard").iterdir()}
+    assert len(units) == 2 * 3 and "transfer__AS+RS+GECO__whole__n=1" in units
+    scalars = read_scalars(out / "tensorboard" / "transfer__AS+RS+GECO__whole__n=1" / "seed_1")
+    target = [r for r in rows if (r["phase"], r["variant"], r["context_set"], r["seed"])
+              == ("transfer", "AS+RS+GECO", "target", 1)]  # fmt: skip
+    assert [v for _, v in scalars["eval/target_return"]] == pytest.approx(
+        [r["return"] for r in sorted(target, key=lambda r: r["step"])])  # fmt: skip
 
 
 @pytest.mark.slow

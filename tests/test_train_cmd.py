@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from rmgeco.agents.mods import mod_fields, parse_mods, variant_name
+from rmgeco.agents.tensorboard import read_scalars
 from rmgeco.cli import main
 
 TINY = ["--num-source", "1", "--num-target", "1", "--num-seeds", "2", "--eval-interval", "500",
@@ -34,7 +35,7 @@ def test_train_writes_evaluations_refuses_to_overwrite_and_resumes(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     out = tmp_path / "run"
-    args = ["train", *TINY, "--mods", "AS", "RS", "--out", str(out)]
+    args = ["train", *TINY, "--mods", "AS", "RS", "--out", str(out), "--log", "tensorboard"]
     assert main([*args, "--total-steps", "1000"]) == 0
     assert "AS+RS on gn / obstacles: 2 seeds, 1,000 steps" in capsys.readouterr().out
     first = rows(out)
@@ -50,6 +51,18 @@ def test_train_writes_evaluations_refuses_to_overwrite_and_resumes(
     assert resumed[: len(first)] == first  # the history is kept, not recomputed
     assert sorted({int(r["step"]) for r in resumed}) == [0, 500, 1000, 1500]
     assert len(resumed) == 4 * 2 * 2
+    # TensorBoard: one event file per seed, rewritten whole after the resume
+    for seed in (0, 1):
+        folder = out / "tensorboard" / f"seed_{seed}"
+        assert len(list(folder.glob("events.out.tfevents.*"))) == 1
+        scalars = read_scalars(folder)
+        assert {"charts/episodic_return", "charts/SPS", "losses/td_loss", "losses/q_values",
+                "charts/epsilon", "eval/source_return", "eval/target_success"} <= set(scalars)  # fmt: skip
+        assert [step for step, _ in scalars["eval/source_return"]] == [0, 500, 1000, 1500]
+        train = [r for r in csv.DictReader((out / "train.csv").open()) if r["seed"] == str(seed)]
+        assert [v for _, v in scalars["charts/epsilon"]] == pytest.approx(
+            [float(r["epsilon"]) for r in train])  # fmt: skip
+        assert all(float(r["sps"]) > 0 for r in train)
 
 
 def test_train_runs_tabular_q_learning_with_crm_on_office(

@@ -94,10 +94,14 @@ def _csv(rows: list[dict[str, Any]]) -> str:
     return text.getvalue()
 
 
-def train_table(step: int, stats: ChunkStats, epsilon: float) -> list[dict[str, Any]]:
+def train_table(
+    step: int, stats: ChunkStats, epsilon: float, steps_per_second: float
+) -> list[dict[str, Any]]:
     """Rows of one chunk's training metrics, per seed (None where nothing was counted, e.g.
     the return of a chunk in which no episode ended: JSON and CSV have no NaN);
-    ``epsilon``: the exploration rate at ``step``."""
+    ``epsilon``: the exploration rate at ``step``; ``steps_per_second``: the chunk's env
+    steps of all seeds over its wall time (``sps``, the one column that is not a function of
+    the seeds)."""
     host = jax.tree.map(lambda x: np.asarray(x, np.float64), stats)
     per_episode = lambda total: total / np.where(host.episodes > 0, host.episodes, np.nan)  # noqa: E731
     per_update = lambda total: total / np.where(host.updates > 0, host.updates, np.nan)  # noqa: E731
@@ -110,7 +114,7 @@ def train_table(step: int, stats: ChunkStats, epsilon: float) -> list[dict[str, 
     }  # fmt: skip
     return [
         {"step": step, "seed": seed, **{k: _number(v[seed]) for k, v in columns.items()},
-         "epsilon": epsilon}
+         "epsilon": epsilon, "sps": steps_per_second}
         for seed in range(len(host.episodes))
     ]  # fmt: skip
 

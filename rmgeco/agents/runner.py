@@ -190,8 +190,8 @@ class _Loop:
             self.timings["steps"] += config.eval_interval * config.num_seeds
             self.timings["steady_seconds"] += seconds
         epsilon = float(self.runner.setup.algorithm.epsilon(step))
-        run.train_rows += train_table(step, stats, epsilon)
         self.rate = config.eval_interval * config.num_seeds / seconds
+        run.train_rows += train_table(step, stats, epsilon, round(self.rate, 1))
         return step
 
     def train(self, folder: Path | None) -> None:

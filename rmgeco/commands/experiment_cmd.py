@@ -18,6 +18,7 @@ from typing import Annotated
 import tyro
 
 from rmgeco.agents.config import AlgoName, algo_preset
+from rmgeco.agents.tensorboard import LogFormat, check_tensorboard
 from rmgeco.commands.algo_flag import parse_command, selector
 from rmgeco.experiments.analysis import metric_rows, study_metrics, summary_markdown
 from rmgeco.experiments.claims import claim_rows, claims_markdown
@@ -40,14 +41,18 @@ def context_sets(config: ExperimentConfig) -> dict[str, object]:
 
 def run_study(
     config: ExperimentConfig, out: Path, resume: bool = False,
-    report: Callable[[str], None] = print,
+    report: Callable[[str], None] = print, log: LogFormat = "csv",
 ) -> str:  # fmt: skip
-    """Run (or resume) the study into ``out``; write and return its metrics summary."""
+    """Run (or resume) the study into ``out``; write and return its metrics summary. With
+    ``log="tensorboard"`` every run also writes TensorBoard event files into
+    ``out/tensorboard/<unit>/seed_<i>``."""
+    if log == "tensorboard":
+        check_tensorboard()
     store = ResultsStore.open(out, study_identity(config, out),
                               seeds=list(range(config.train.num_seeds)),
                               context_sets=context_sets(config), resume=resume)  # fmt: skip
     began = time.perf_counter()
-    run_experiment(config, store, report)
+    run_experiment(config, store, report, out / "tensorboard" if log == "tensorboard" else None)
     per_seed = study_metrics(config, store.read_evals())
     rows = metric_rows(per_seed)
     store.write_metrics(rows)
@@ -73,6 +78,9 @@ class StudyCommand:
     """Continue the study in --out, redoing only unfinished runs."""
     quick: bool = False
     """The preset's minutes-long version (reproduce; fewer seeds, steps and sizes)."""
+    log: LogFormat = "csv"
+    """csv (the store), or tensorboard: also TensorBoard event files per run and seed in
+    --out/tensorboard (transfer studies; the tensorboard extra)."""
 
     def with_algo(self, name: str | None) -> StudyCommand:
         """The command with algorithm ``name``'s defaults (None: unchanged)."""
@@ -87,9 +95,12 @@ def _run(command: StudyCommand, default_out: Path) -> int:
     out = command.out or default_out
     study = command.study
     if isinstance(study, LearningStudy):
+        if command.log != "csv":
+            raise ValueError(f"--log {command.log}: for transfer studies and rmgeco train; "
+                             f"{study.name} is a learning study (csv only)")  # fmt: skip
         print(run_learning_study(study, out, command.resume))
     else:
-        print(run_study(study, out, command.resume))
+        print(run_study(study, out, command.resume, log=command.log))
     print(f"results in {out}; plot them with `rmgeco plot {out}`")
     return 0
 

@@ -4,7 +4,9 @@ Writes to ``--out``: ``run.json`` (the command and its configuration, checked by
 ``--resume``), ``contexts.json`` (the context set), ``eval.csv`` (one row per step,
 seed, context set and context: greedy return, success, length), ``train.csv`` (per chunk and
 seed: training episodes and update diagnostics), ``summary.json`` (config, timings, best
-steps), and checkpoints (``checkpoint/``) from which ``--resume`` continues bit for bit.
+steps), and checkpoints (``checkpoint/``) from which ``--resume`` continues bit for bit; with
+``--log tensorboard`` also TensorBoard event files in ``tensorboard/seed_<i>``
+(:mod:`rmgeco.agents.tensorboard`).
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from rmgeco.agents.config import AlgoName, algo_preset
 from rmgeco.agents.mods import mod_fields, variant_name
 from rmgeco.agents.runner import Results, run
 from rmgeco.agents.setup import make_setup
+from rmgeco.agents.tensorboard import LogFormat, check_tensorboard, write_events
 from rmgeco.agents.train_config import TrainConfig
 from rmgeco.commands.run_folder import check_folder, start_folder
 from rmgeco.core.contexts import ContextSet
@@ -61,6 +64,9 @@ class TrainCommand:
     """Continue from the checkpoint in --out."""
     progress: bool = True
     """Show a progress bar."""
+    log: LogFormat = "csv"
+    """csv (eval.csv, train.csv), or tensorboard: those and TensorBoard event files in
+    --out/tensorboard/seed_<i> (the tensorboard extra)."""
     train: Annotated[TrainConfig, tyro.conf.arg(name="")] = COMMAND_TRAINING
     """The training configuration (its flags have no prefix: --num-seeds, --algo.gamma)."""
 
@@ -97,10 +103,14 @@ def run_train(command: TrainCommand) -> tuple[Results, str]:
     first file is written."""
     config, contexts = command.train_config(), command.context_set()
     setup, source, sets = make_setup(config, contexts, ("source", "target"))
+    if command.log == "tensorboard":
+        check_tensorboard()
     check_folder(command.out, config, contexts, command.resume)
     start_folder(command.out, config, contexts)
     results = run(setup, source, sets)
     results.save(command.out)
+    if command.log == "tensorboard":
+        write_events(command.out / "tensorboard", results.train_rows, results.eval_rows)
     final = max(row["step"] for row in results.eval_rows)
     report = [f"{variant_name(command.mods)} on {contexts.setting} / {contexts.space}: "
               f"{config.num_seeds} seeds, {final:,} steps -> {command.out}"]  # fmt: skip

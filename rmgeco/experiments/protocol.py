@@ -21,6 +21,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import jax
@@ -30,6 +31,7 @@ from rmgeco.agents import checkpoint
 from rmgeco.agents.runner import Results, Runner
 from rmgeco.agents.setup import make_setup
 from rmgeco.agents.start import StartFrom
+from rmgeco.agents.tensorboard import write_events
 from rmgeco.agents.train import pad_seeds, run_seeds, seed_keys
 from rmgeco.core.contexts import ContextSet
 from rmgeco.core.task import parse_resolution
@@ -114,12 +116,16 @@ def _like(runner: Runner, seeds: int, part: Callable[[Any], Any]) -> Any:
     return jax.tree.map(lambda s: jnp.zeros((seeds, *s.shape[1:]), s.dtype), shapes)
 
 
-def run_unit(config: ExperimentConfig, store: ResultsStore, unit: Unit) -> None:
-    """Train one unit and save its rows (and a source's weights) to the store."""
+def run_unit(
+    config: ExperimentConfig, store: ResultsStore, unit: Unit, events: Path | None = None
+) -> None:
+    """Train one unit and save its rows (and a source's weights) to the store; with
+    ``events``, also its TensorBoard event files in ``events/<unit>/seed_<i>``."""
     contexts = context_set(config, unit.sector_size, max(unit.source_size, 1))
     if unit.phase == "source":
         runner, train_config = _runner(config, unit, contexts)
         results = runner.run(train_config)
+        _events(events, unit, results, swapped=False)
         params_of = runner.setup.algorithm.params
         weights = (results.best_params if config.transfer_from == "best"
                    else _final(results, params_of))  # fmt: skip
@@ -144,7 +150,17 @@ def run_unit(config: ExperimentConfig, store: ResultsStore, unit: Unit) -> None:
             buffer = checkpoint.from_bytes(like, store.load_blob(source, "buffer"))
         start = StartFrom(params, buffer)
     results = runner.run(train_config, start=start)
+    _events(events, unit, results, swapped=True)
     store.save_unit(unit.name, store_rows(unit, results, True))
+
+
+def _events(events: Path | None, unit: Unit, results: Results, swapped: bool) -> None:
+    """A unit's TensorBoard files, its context sets named as in the store."""
+    if events is None:
+        return
+    names = {"source": "target", "target": "source"} if swapped else {}
+    rows = [{**r, "set": names.get(r["set"], r["set"])} for r in results.eval_rows]
+    write_events(events / unit.name.replace("/", "__"), results.train_rows, rows)
 
 
 def _buffer(state: Any) -> Any:
@@ -160,14 +176,16 @@ def _final(results: Results, params_of: Callable[[Any], Any]) -> Any:
 
 
 def run_experiment(
-    config: ExperimentConfig, store: ResultsStore, report: Callable[[str], None] = print
-) -> None:
-    """Every unit not done yet, in order; then the combined evaluation table."""
+    config: ExperimentConfig, store: ResultsStore, report: Callable[[str], None] = print,
+    events: Path | None = None,
+) -> None:  # fmt: skip
+    """Every unit not done yet, in order; then the combined evaluation table (``events``:
+    TensorBoard files too, see :func:`run_unit`)."""
     units = plan(config)
     todo = [unit for unit in units if not store.is_done(unit.name)]
     if len(todo) < len(units):
         report(f"resuming: {len(units) - len(todo)} of {len(units)} runs already done")
     for i, unit in enumerate(todo, 1):
         report(f"[{i}/{len(todo)}] {unit.name}")
-        run_unit(config, store, unit)
+        run_unit(config, store, unit, events)
     store.write_evals()

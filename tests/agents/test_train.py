@@ -230,7 +230,9 @@ def test_runner_resumes_from_its_checkpoint_like_an_uninterrupted_run(tmp_path):
         else x, (r.state, r.best_params)))  # fmt: skip
     for a, b in zip(leaves(straight), leaves(resumed), strict=True):
         np.testing.assert_array_equal(a, b)
-    assert resumed.eval_rows == straight.eval_rows and resumed.train_rows == straight.train_rows
+    timeless = lambda rows: [{k: v for k, v in r.items() if k != "sps"} for r in rows]  # noqa: E731
+    assert resumed.eval_rows == straight.eval_rows
+    assert timeless(resumed.train_rows) == timeless(straight.train_rows)  # sps: wall time
     steps = sorted({row["step"] for row in straight.eval_rows})
     assert steps == [0, INTERVAL, 2 * INTERVAL, 3 * INTERVAL]
     rows = [r for r in straight.eval_rows if r["step"] == 0]
