@@ -4,29 +4,21 @@ Skipped unless the ``sb3`` extra (stable-baselines3, torch, torch-geometric) is 
 
 from __future__ import annotations
 
-import importlib.util
 import math
-import sys
-from pathlib import Path
 
 import pytest
+
+from tests.scripts import load_script
 
 pytest.importorskip("stable_baselines3")
 pytest.importorskip("torch_geometric")
 
 from gymnasium.utils.env_checker import check_env
 
-PATH = Path(__file__).resolve().parents[1] / "benchmarks" / "sb3_baseline.py"
-
 
 @pytest.fixture(scope="module")
 def baseline():
-    spec = importlib.util.spec_from_file_location("sb3_baseline", PATH)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault("sb3_baseline", module)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("benchmarks/sb3_baseline.py")
 
 
 def test_run_reports_sane_figures(baseline):

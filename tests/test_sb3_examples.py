@@ -5,26 +5,17 @@ Skipped unless the ``sb3`` extra is installed; slow (a few minutes on 2 cores)."
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
-pytest.importorskip("stable_baselines3")
+from tests.scripts import load_script
 
-PATH = Path(__file__).resolve().parents[1] / "examples" / "sb3_office.py"
+pytest.importorskip("stable_baselines3")
 
 
 @pytest.fixture(scope="module")
 def example():
-    spec = importlib.util.spec_from_file_location("sb3_office", PATH)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault("sb3_office", module)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("examples/sb3_office.py")
 
 
 def test_crm_rows_go_into_the_replay_buffer(example) -> None:
