@@ -212,7 +212,8 @@ class GATFeatures(BaseFeaturesExtractor):
         self, observation_space: spaces.Dict, graphs: list[dict[str, np.ndarray]],
         hidden: int = HIDDEN, dropout: float = 0.5,
     ) -> None:  # fmt: skip
-        obs_dim = int(observation_space["obs"].shape[0])
+        # SB3 one-hot encodes the MultiDiscrete taxi observation (as it did the original's).
+        obs_dim = spaces.flatdim(observation_space["obs"])
         props = int(observation_space["abstract_state"].n)
         super().__init__(observation_space, features_dim=hidden + props + hidden)
         self.obs_mlp = nn.Sequential(

@@ -68,7 +68,8 @@ def test_extractor_reads_one_graph_per_sample(baseline):
         env.observation_space["abstract_state"].n,
     )
     observations = {
-        "obs": torch.zeros(batch, env.observation_space["obs"].shape[0]),
+        # SB3's one-hot of the MultiDiscrete taxi observation: sum(nvec) entries.
+        "obs": torch.zeros(batch, int(env.observation_space["obs"].nvec.sum())),
         "abstract_state": torch.zeros(batch, n_props),
         "rm_id": torch.nn.functional.one_hot(torch.arange(batch) % n_ctx, n_ctx).float(),
         "rm_state": torch.nn.functional.one_hot(torch.arange(batch) % n_states, n_states)

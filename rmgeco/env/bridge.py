@@ -43,10 +43,15 @@ def image_shape(config: TaxiConfig) -> tuple[int, int, int]:
 
 
 def observation_space(env: MultiTaxi, params: EnvParams) -> spaces.Space:
-    """One taxi's observation space; ``params`` may be batched (the largest tank bounds fuel)."""
+    """One taxi's observation space; ``params`` may be batched (the largest tank bounds fuel).
+
+    The symbolic part is ``MultiDiscrete`` with ``nvec = high + 1`` per entry, as the original
+    declares it, so clients that one-hot ``MultiDiscrete`` observations (SB3, Gymnasium's
+    ``flatten``) treat them as they did the original's; its dtype is the observation's int32.
+    """
     config = env.config
-    low, high = symbolic_bounds(config, int(np.max(np.asarray(params.max_fuel))))
-    symbolic = spaces.Box(low.astype(np.int32), high.astype(np.int32), dtype=np.int32)
+    _, high = symbolic_bounds(config, int(np.max(np.asarray(params.max_fuel))))  # low is all 0
+    symbolic = spaces.MultiDiscrete((high + 1).astype(np.int32), dtype=np.int32)
     image = spaces.Box(0, 255, image_shape(config), dtype=np.uint8)
     if config.observation_type == ObservationType.SYMBOLIC:
         return symbolic

@@ -48,7 +48,8 @@ RESET_JIT = jax.jit(MultiTaxi.reset, static_argnums=0)
 def test_check_env_passes_without_warnings(observation_type):
     env = gym.make(ENV_ID, observation_type=observation_type, **PICKUP)
     space = env.observation_space
-    symbolic = spaces.Box(0, np.array([3, 3, 1, 3, 3, 1]), dtype=np.int32)
+    # As the original declares it: one category count per entry (4 rows, 4 cols, 2 flags).
+    symbolic = spaces.MultiDiscrete([4, 4, 2, 4, 4, 2], dtype=np.int32)
     image = spaces.Box(0, 255, (32, 32, 3), dtype=np.uint8)
     expected = {
         "symbolic": symbolic,
