@@ -1,4 +1,4 @@
-"""The ``rmgeco`` command: ``rmgeco play | train | reproduce | transfer | plot |
+"""The ``rmgeco`` command: ``rmgeco play | train | reproduce | transfer | plot | latent |
 bench env|train | demo | rm show | contexts sample``."""
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ COMMANDS = {
     "reproduce": "a paper figure end to end: `rmgeco reproduce fig3 [--quick] [--resume]`",
     "transfer": "a custom transfer study: `rmgeco transfer --setting gn --variants AS+RS ...`",
     "plot": "draw a study's curves and metrics: `rmgeco plot runs/fig3`",
+    "latent": "pictures of a trained agent's latent space: `rmgeco latent runs/train`",
     "bench": "throughput benchmarks: `rmgeco bench env|train [--json]`",
     "demo": "a scripted episode on the paper's 4x4 map, printed with its return",
     "rm": "reward machines: `rmgeco rm show --setting gn --sector-size 2 [--out rm.png]`",
@@ -122,6 +123,18 @@ def _experiment(name: str) -> Callable[[list[str]], int]:
     return handler
 
 
+def _latent(args: list[str]) -> int:
+    from rmgeco.commands.latent_cmd import LatentCommand, run_latent
+
+    command = tyro.cli(
+        LatentCommand, args=args, prog="rmgeco latent",
+        description="Project a trained agent's GNN node embeddings and Q-network penultimate "
+        "layer (PCA, or UMAP with the umap extra) and draw them by context, RM state and sector.",
+    )  # fmt: skip
+    print(run_latent(command)[1])
+    return 0
+
+
 def _rm(args: list[str]) -> int:
     if not args or args[0] != "show":
         print("usage: rmgeco rm show [options]; `rmgeco rm show --help`", file=sys.stderr)
@@ -177,6 +190,7 @@ def main(argv: list[str] | None = None) -> int:
         "reproduce": _experiment("reproduce"),
         "transfer": _experiment("transfer"),
         "plot": _experiment("plot"),
+        "latent": _latent,
         "bench": _bench,
         "demo": _demo,
         "rm": _rm,

@@ -12,6 +12,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from rmgeco.agents.config import PQNConfig
@@ -22,6 +23,9 @@ from rmgeco.experiments.config import ExperimentConfig
 from rmgeco.experiments.presets import FIG7_ABLATION, PRESETS, get_preset, quick
 from rmgeco.experiments.protocol import plan
 from rmgeco.experiments.store import ResultsStore, StoreError
+from rmgeco.latent.points import q_points
+from rmgeco.latent.trained import load_trained
+from tests.test_latent import mean_lengths
 
 SMOKE = PRESETS["smoke"]
 # The cheapest study that still transfers: plain DQN (fast to compile), two source sizes.
@@ -125,6 +129,24 @@ def test_smoke_study_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture) -
     assert names == ["| C1", "| C2", "| C4"]
     assert main(["plot", str(out)]) == 0
     assert (out / "plots" / "curves.png").stat().st_size > 10_000
+    # rmgeco latent reads a source run: its visited states are the episodes of the
+    # evaluation whose weights the transfer started from (the best mean source return).
+    unit = "source/AS+RS+GECO/whole/n=1"
+    assert main(["latent", str(out), "--unit", unit, "--seed", "1"]) == 0
+    run = load_trained(out, 1, unit)
+    source = [
+        r for r in rows if (r["phase"], r["variant"], r["seed"]) == ("source", "AS+RS+GECO", 1)
+    ]
+    means = {s: np.mean([r["return"] for r in source if r["step"] == s and
+                         r["context_set"] == "source"]) for s in sorted({r["step"] for r in source})}  # fmt: skip
+    assert run.best_step == max(means, key=lambda s: (means[s], -s))
+    best = {(r["context_set"], r["context"]): pytest.approx(r["length"])
+            for r in source if r["step"] == run.best_step}  # fmt: skip
+    assert mean_lengths(q_points(run, max_points=None)) == best
+    latent = out / "latent" / "source__AS+RS+GECO__whole__n=1"
+    assert {"gnn-pca.png", "q-pca.pdf", "q.csv"} <= {p.name for p in latent.iterdir()}
+    assert main(["latent", str(out), "--unit", "transfer/AS+RS+GECO/whole/n=1"]) == 2
+    assert "not a source run" in capsys.readouterr().err
     # TensorBoard: every run, every seed; a transfer's target is the store's target
     units = {p.name for p in (out / "tensorboard").iterdir()}
     assert len(units) == 2 * 3 and "transfer__AS+RS+GECO__whole__n=1" in units

@@ -192,6 +192,10 @@ PAPER = dataclasses.replace(
 )
 OFFICE = dataclasses.replace(DEFAULT, gamma=0.9)
 """``DEFAULT`` with the Office protocol's discount, 0.9 (``reference/office-world-facts.md``)."""
+ALGO_CONFIGS: dict[str, type[AlgoConfig]] = {
+    c.name: c for c in (DQNConfig, QLearningConfig, PQNConfig)
+}  # type: ignore[misc]
+"""Each algorithm config class by its algorithm's name (``TrainConfig.from_dict``)."""
 AlgoName = Literal["dqn", "dqn-paper", "dqn-office", "qlearning", "pqn"]
 ALGO_PRESETS: dict[str, AlgoConfig] = {
     "dqn": DEFAULT, "dqn-paper": PAPER, "dqn-office": OFFICE,

@@ -94,11 +94,12 @@ def _step(
     return jax.tree.map(lambda old, new: jnp.where(episode.done, old, new), episode, stepped)
 
 
-def evaluate_set(
-    setup: Setup, contexts: ContextArrays, params: dqn.Params, key: jax.Array,
-    episodes: int, max_steps: int, policy: Policy | None = None,
-) -> EvalResult:  # fmt: skip
-    """``episodes`` greedy episodes of every context of one set, for one seed: ``[C, E]``."""
+def _episodes(
+    setup: Setup, contexts: ContextArrays, params: dqn.Params, key: jax.Array, episodes: int,
+    policy: Policy | None,
+) -> tuple[_Episode, Callable[[_Episode], _Episode], Any]:  # fmt: skip
+    """``episodes`` fresh episodes of every context ``[C, E]``, the batched step, and the
+    bank's node embeddings (None without GECO)."""
     nodes = None
     if setup.encoder is not None:
         nodes = encode_bank(setup, contexts.graphs, params.embed)
@@ -108,15 +109,53 @@ def evaluate_set(
     context = jnp.broadcast_to(jnp.arange(count)[:, None], (count, episodes))
     start = jax.vmap(jax.vmap(lambda c, k: _start(setup, contexts, c, k)))
     step = jax.vmap(jax.vmap(lambda e: _step(setup, contexts, policy, nodes, e)))
+    return start(context, keys), step, nodes
+
+
+def evaluate_set(
+    setup: Setup, contexts: ContextArrays, params: dqn.Params, key: jax.Array,
+    episodes: int, max_steps: int, policy: Policy | None = None,
+) -> EvalResult:  # fmt: skip
+    """``episodes`` greedy episodes of every context of one set, for one seed: ``[C, E]``."""
+    first, step, _ = _episodes(setup, contexts, params, key, episodes, policy)
 
     def running(carry: tuple[_Episode, jax.Array]) -> jax.Array:
         episode, t = carry
         return ~jnp.all(episode.done) & (t < max_steps)
 
     episode, _ = jax.lax.while_loop(
-        running, lambda c: (step(c[0]), c[1] + 1), (start(context, keys), jnp.int32(0))
+        running, lambda c: (step(c[0]), c[1] + 1), (first, jnp.int32(0))
     )
     return episode.result
+
+
+class Visits(struct.PyTreeNode):
+    """What greedy episodes visit, ``[T, C, E, ...]`` (step, context, episode)."""
+
+    inputs: dqn.Inputs
+    """What the Q-network read at each step (obs, [AS], [embedding], RM id and state)."""
+    label: jax.Array
+    """bool[T, C, E, P]: the true propositions of the visited env state."""
+    alive: jax.Array
+    """bool[T, C, E]: the step belongs to its episode (it had not ended before it)."""
+
+
+def visit_set(
+    setup: Setup, contexts: ContextArrays, params: dqn.Params, key: jax.Array,
+    episodes: int, max_steps: int,
+) -> Visits:  # fmt: skip
+    """The states ``episodes`` greedy episodes of every context visit, for one seed, as the
+    evaluation runs them (same starts for the same ``key``): ``max_steps`` rows per episode,
+    those after its end marked not ``alive``."""
+    first, step, nodes = _episodes(setup, contexts, params, key, episodes, None)
+    read = jax.vmap(jax.vmap(lambda e: agent_inputs(
+        setup, contexts, e.obs, e.context, e.rm_state, e.label, nodes)))  # fmt: skip
+
+    def record(episode: _Episode, _: Any) -> tuple[_Episode, Visits]:
+        return step(episode), Visits(read(episode), episode.label, ~episode.done)
+
+    _, visits = jax.lax.scan(record, first, length=max_steps)
+    return visits
 
 
 UNBOUNDED = 2**30

@@ -22,6 +22,7 @@ import tyro
 
 from rmgeco.agents.config import DEFAULT, AlgoConfig, PQNConfig, QLearningConfig
 from rmgeco.agents.field_checks import check_fields
+from rmgeco.config_json import config_fields
 
 AbstractStateKind = Literal["labels", "rm_state"]
 GraphFeatures = Literal["all", "paper"]
@@ -161,6 +162,21 @@ class TrainConfig:
         data = dataclasses.asdict(self)
         data["algo"] = {"name": self.algo.name, **data["algo"]}
         return data
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> TrainConfig:
+        """The config :meth:`to_dict` wrote (fields it lacks keep their defaults, e.g. the
+        run options ``run.json`` leaves out); unknown fields and algorithms are named."""
+        from rmgeco.agents.config import ALGO_CONFIGS
+
+        fields = dict(data)
+        algo = dict(fields.pop("algo", {"name": DEFAULT.name}))
+        name = algo.pop("name", None)
+        if name not in ALGO_CONFIGS:
+            raise ValueError(f"algo.name {name!r}; allowed: {', '.join(ALGO_CONFIGS)}")
+        algo_class = ALGO_CONFIGS[name]
+        return cls(algo=algo_class(**config_fields(algo_class, algo, "algo.")),
+                   **config_fields(cls, fields))  # fmt: skip
 
     @property
     def learning_reward_scale(self) -> float:

@@ -18,6 +18,7 @@ import tyro
 
 from rmgeco.agents.config import QLearningConfig
 from rmgeco.agents.train_config import TrainConfig
+from rmgeco.config_json import config_fields
 from rmgeco.core.task import parse_resolution
 from rmgeco.experiments.variants import canonical, parse_variant
 from rmgeco.registry import domain_of, get_context_space
@@ -117,3 +118,10 @@ class ExperimentConfig:
     def to_dict(self) -> dict[str, Any]:
         """JSON-able (what the results store hashes), the algorithm's name included."""
         return {**dataclasses.asdict(self), "train": self.train.to_dict()}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> ExperimentConfig:
+        """The config :meth:`to_dict` wrote (e.g. a study's ``manifest.json``)."""
+        fields = dict(data)
+        train = TrainConfig.from_dict(fields.pop("train", {}))
+        return cls(train=train, **config_fields(cls, fields))

@@ -306,7 +306,9 @@ def metrics_figure(
     return fig
 
 
-def _save(fig: Figure, path: Path, fmt: str) -> Path:
+def save_figure(fig: Figure, path: Path, fmt: str) -> Path:
+    """Write ``fig`` to ``path`` in format ``fmt`` atomically (a PDF without its date, so the
+    same figure gives the same bytes)."""
     buffer = io.BytesIO()
     meta = {"CreationDate": None} if fmt == "pdf" else {}  # same data, same bytes
     fig.savefig(buffer, format=fmt, dpi=150, metadata=meta)
@@ -349,5 +351,5 @@ def plot_store(
         if metrics is not None:
             figures["metrics"] = metrics_figure(metrics, evals, colour_by)
     target.mkdir(parents=True, exist_ok=True)
-    return [_save(fig, target / f"{name}.{fmt}", fmt)
+    return [save_figure(fig, target / f"{name}.{fmt}", fmt)
             for name, fig in figures.items() for fmt in formats]  # fmt: skip

@@ -313,6 +313,12 @@ class ResultsStore:
         write_text_atomic(self.folder / EVALS, text)
         return self.folder / EVALS
 
+    def read_unit(self, unit: str) -> list[dict[str, Any]]:
+        """A done unit's evaluation rows, typed (see :func:`read_table`)."""
+        if not self.is_done(unit):
+            raise StoreError(f"unit {unit!r} is not done in {self.folder}")
+        return read_table(self._paths(unit)[0])
+
     def read_evals(self) -> list[dict[str, Any]]:
         """``evals.csv`` as typed rows (see :func:`read_table`)."""
         return read_table(self.folder / EVALS)

@@ -89,6 +89,10 @@ def make_encoder(kind: str, hidden: Sequence[int] = (32, 32, 32)) -> nn.Module:
     raise ValueError(f"unknown encoder kind {kind!r}; allowed: cnn, mixed, mlp")
 
 
+PENULTIMATE = "penultimate"
+"""Name of the Q-network's last hidden activations in its ``intermediates`` collection."""
+
+
 class QNetwork(nn.Module):
     """Q-values ``[..., num_actions]`` from an observation and optional context features.
 
@@ -116,6 +120,9 @@ class QNetwork(nn.Module):
         for width in self.hidden:
             x = nn.Dense(width)(x)
             x = nn.relu(nn.LayerNorm()(x) if self.layer_norm else x)
+        # The penultimate layer, for `rmgeco latent`: kept only when apply() is given
+        # mutable=["intermediates"], a no-op (no cost) otherwise.
+        self.sow("intermediates", PENULTIMATE, x)
         if not self.dueling:
             return nn.Dense(self.num_actions)(x)
         # Dueling (Wang et al. 2016): the mean-subtracted advantage makes V identifiable.
