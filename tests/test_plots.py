@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 from matplotlib.colors import same_color
 
+from rmgeco.experiments.context_plots import context_figures
 from rmgeco.experiments.plots import curves_figure, encoding, mean_band, plot_store
-from rmgeco.experiments.store import ResultsStore
+from rmgeco.experiments.store import ResultsStore, read_table
 
 STEPS = (0, 100, 200, 300)
 SEEDS = (0, 1, 2)
@@ -192,3 +193,38 @@ def test_an_ablation_colours_its_variants(tmp_path: Path) -> None:
     js = metrics_figure(store.read_metrics(), rows).get_axes()[0]
     assert len(js.containers) == 3
     assert encoding(rows, colour_by="source_size").colour_axis == "source_size"
+
+
+def test_per_context_curves_one_figure_per_variant(tmp_path: Path) -> None:
+    build(tmp_path / "s", ("AS+RS", "AS+RS+GECO@mean"), ("whole", "1x1"), (1, 5))
+    paths = plot_store(tmp_path / "s", formats=("png",), per_context=True)
+    assert [p.name for p in paths] == ["curves.png", "contexts__AS+RS.png",
+                                       "contexts__AS+RS+GECO_mean.png"]  # fmt: skip
+    figures = context_figures(read_table(tmp_path / "s" / "evals.csv"))
+    axes = figures["AS+RS"].get_axes()
+    assert len(axes) == 2 * 2 * 2  # (whole, 1x1) x (1, 5) cells, source and target panels
+    left, right = axes[0], axes[1]
+    assert left.get_title() == "sector whole, 1 source context: source training, per source context"
+    labels = [line.get_label() for line in left.get_lines()]
+    assert labels == ["context 0", "context 1", "mean"]
+    # Each context's line is its mean over seeds; the black one their mean.
+    rows = eval_rows("source", "AS+RS", 1, "whole", "source")
+    for context, line in zip((0, 1), left.get_lines(), strict=False):
+        expected = [np.mean([r["return"] for r in rows if r["context"] == context
+                             and r["step"] == step]) for step in STEPS]  # fmt: skip
+        assert list(line.get_xdata()) == list(STEPS)
+        assert line.get_ydata() == pytest.approx(expected)
+    mean = left.get_lines()[2].get_ydata()
+    assert mean == pytest.approx(
+        (left.get_lines()[0].get_ydata() + left.get_lines()[1].get_ydata()) / 2
+    )
+    assert [line.get_label() for line in right.get_lines()] == ["scratch, context 7", "context 7"]
+
+
+def test_per_context_is_refused_for_a_learning_study(tmp_path: Path) -> None:
+    store = build(tmp_path / "s", ("CRM",), ("1x1",), (1,))
+    store.write_metrics(
+        [{"variant": "CRM", "metric": "score", "statistic": "p50", "value": 1.0, "step": 0}]
+    )  # a learning study's percentile curve
+    with pytest.raises(ValueError, match="is a learning study: --per-context"):
+        plot_store(tmp_path / "s", per_context=True)

@@ -13,7 +13,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Literal
 
 import tyro
 
@@ -136,14 +136,33 @@ def transfer(args: list[str]) -> int:
     return _run(command, Path("runs") / command.study.name)
 
 
+@dataclass(frozen=True)
+class PlotCommand:
+    """Which study to draw, and how."""
+
+    folder: tyro.conf.Positional[Path]
+    """A study's folder (``rmgeco reproduce`` / ``transfer`` --out)."""
+    out: Path | None = None
+    """Where the pictures go (default: FOLDER/plots)."""
+    per_context: bool = False
+    """Also draw every context's curves, one figure per variant (contexts__<variant>)."""
+    colour_by: Literal["sector_size", "source_size", "variant"] | None = None
+    """Colour the curves by this axis instead of the automatic choice."""
+    formats: tuple[str, ...] = ("png", "pdf")
+    """Picture formats."""
+
+
 def plot(args: list[str]) -> int:
-    """``rmgeco plot FOLDER [--out DIR]``: the paper's layout from the store alone."""
-    if not args or args[0].startswith("-"):
-        print("usage: rmgeco plot FOLDER [--out DIR]")
-        return 2
+    """``rmgeco plot FOLDER [--out DIR] [--per-context]``: the paper's layout from the store."""
     from rmgeco.experiments.plots import plot_store
 
-    out = selector(args[1:], "--out")
-    for path in plot_store(Path(args[0]), None if out is None else Path(str(out))):
+    command = tyro.cli(
+        PlotCommand, args=args, prog="rmgeco plot",
+        description="Draw a study's learning curves (source and after transfer) and its "
+        "metrics chart from its results store alone; --per-context adds every context's curves.",
+    )  # fmt: skip
+    paths = plot_store(command.folder, command.out, command.formats, command.colour_by,
+                       command.per_context)  # fmt: skip
+    for path in paths:
         print(path)
     return 0

@@ -34,7 +34,7 @@ from matplotlib.lines import Line2D
 
 from rmgeco.atomic import write_bytes_atomic
 from rmgeco.experiments.learning_plot import is_learning_metrics, learning_figure
-from rmgeco.experiments.store import EVALS, MANIFEST, METRICS, read_table
+from rmgeco.experiments.store import EVALS, MANIFEST, METRICS, read_table, unit_file_name
 
 Row = Mapping[str, Any]
 SECTOR_COLOURS = {"whole": "tab:green", "2x2": "tab:blue", "1x1": "tab:red"}  # paper: 3/6/18
@@ -50,14 +50,14 @@ def is_geco(variant: str) -> bool:
     return "GECO" in variant.upper()
 
 
-def _sector(value: Any) -> str:
+def sector_name(value: Any) -> str:
     """A sector size's one spelling: ``2``, ``"2"`` and ``"2x2"`` are ``"2x2"``."""
     text = "" if value is None else str(value)
     grid = _GRID.fullmatch(text)
     return f"{grid[1]}x{grid[1]}" if grid else text
 
 
-def _sector_order(sector: str) -> tuple[int, float, str]:
+def sector_order(sector: str) -> tuple[int, float, str]:
     """Coarse to fine: the whole map, then sectors by decreasing size, then anything else."""
     if sector == "whole":
         return (0, 0.0, sector)
@@ -130,9 +130,9 @@ def encoding(rows: Sequence[Row], colour_by: str | None = None) -> Encoding:
         raise ValueError(f"colour_by is 'sector_size', 'source_size' or 'variant', not "
                          f"{colour_by!r}")  # fmt: skip
     trained = [r for r in rows if r["phase"] != "scratch"] or list(rows)
-    sectors = sorted({_sector(r["sector_size"]) for r in trained}, key=_sector_order)
+    sectors = sorted({sector_name(r["sector_size"]) for r in trained}, key=sector_order)
     sizes = sorted({int(r["source_size"]) for r in trained if r["source_size"]})
-    states = {_sector(r["sector_size"]): int(r["rm_states"]) for r in rows
+    states = {sector_name(r["sector_size"]): int(r["rm_states"]) for r in rows
               if r.get("rm_states") is not None}  # fmt: skip
     variants = sorted({str(r["variant"]) for r in rows}, key=lambda v: (is_geco(v), v))
     solid, dotted = iter(("-", "--") * 9), iter((":", (0, (1, 4)), "-.") * 9)
@@ -177,7 +177,7 @@ def _index(rows: Sequence[Row]) -> Index:
         if r["return"] is None:
             continue
         size = 0 if r["phase"] == "scratch" else int(r["source_size"])
-        key = (r["phase"], r["context_set"], str(r["variant"]), size, _sector(r["sector_size"]))
+        key = (r["phase"], r["context_set"], str(r["variant"]), size, sector_name(r["sector_size"]))
         index[key][int(r["seed"])][int(r["step"])].append(float(r["return"]))
     return index
 
@@ -261,7 +261,7 @@ def metrics_figure(
     stats: dict[tuple[str, str, str, int], dict[str, float]] = defaultdict(dict)
     for r in rows:
         size = int(r.get("source_size") or 0)
-        key = (r["metric"], str(r["variant"]), _sector(r.get("sector_size")), size)
+        key = (r["metric"], str(r["variant"]), sector_name(r.get("sector_size")), size)
         stats[key][r["statistic"]] = float(r["value"]) if r["value"] is not None else np.nan
     width = 0.8 / max(len(enc.lines(enc.rows[0])) if enc.rows else 1, 1)
     markers = {v: "os^Dv"[i % 5] for i, v in enumerate(enc.styles)}
@@ -330,11 +330,14 @@ def plot_store(
     out: str | os.PathLike[str] | None = None,
     formats: Sequence[str] = ("png", "pdf"),
     colour_by: str | None = None,
+    per_context: bool = False,
 ) -> list[Path]:
     """Draw ``curves`` (and ``metrics``, if ``metrics.csv`` exists) of the store in ``folder``
     into ``out`` (default ``<folder>/plots``), once per format; returns the files written.
     A learning study's folder gets ``learning`` (its percentile curves) instead.
-    ``colour_by`` overrides the automatic colour axis (see :func:`encoding`)."""
+    ``colour_by`` overrides the automatic colour axis (see :func:`encoding`);
+    ``per_context`` adds ``contexts__<variant>``, the curves of every context
+    (:mod:`rmgeco.experiments.context_plots`)."""
     folder = Path(folder)
     if not (folder / EVALS).is_file():
         raise ValueError(f"{folder} has no {EVALS}: run `rmgeco reproduce <preset> --out "
@@ -345,11 +348,19 @@ def plot_store(
     target = folder / "plots" if out is None else Path(out)
     metrics = read_table(folder / METRICS) if (folder / METRICS).is_file() else None
     if metrics is not None and is_learning_metrics(metrics):
+        if per_context:
+            raise ValueError(f"{folder} is a learning study: --per-context draws transfer "
+                             "studies' source and target contexts")  # fmt: skip
         figures = {"learning": learning_figure(metrics, _threshold(folder))}
     else:
         figures = {"curves": curves_figure(evals, colour_by)}
         if metrics is not None:
             figures["metrics"] = metrics_figure(metrics, evals, colour_by)
+        if per_context:
+            from rmgeco.experiments.context_plots import context_figures  # it imports this module
+
+            for variant, fig in context_figures(evals).items():
+                figures[f"contexts__{unit_file_name(variant)}"] = fig
     target.mkdir(parents=True, exist_ok=True)
     return [save_figure(fig, target / f"{name}.{fmt}", fmt)
             for name, fig in figures.items() for fmt in formats]  # fmt: skip
