@@ -11,6 +11,7 @@ come from a key that is the same at every evaluation (common random numbers: cur
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -23,7 +24,14 @@ from flax import struct
 from rmgeco.agents import dqn
 from rmgeco.agents.episodes import new_episode, rm_transition, take, task_reward_of
 from rmgeco.agents.seeds import run_seeds, seed_parallel
-from rmgeco.agents.setup import ContextArrays, Setup, agent_inputs, encode_bank
+from rmgeco.agents.setup import (
+    ContextArrays,
+    Setup,
+    agent_inputs,
+    encode_bank,
+    pad_contexts,
+    same_shapes,
+)
 from rmgeco.prng_cpu import unroll_threefry_on_cpu
 
 Policy = Callable[[dqn.Inputs, Any, jax.Array], jax.Array]
@@ -171,13 +179,17 @@ def horizon(setup: Setup, sets: Mapping[str, ContextArrays]) -> int:
     return longest
 
 
-def concatenate(sets: Mapping[str, ContextArrays]) -> tuple[ContextArrays, dict[str, slice]]:
-    """The sets' contexts laid end to end in one set (they are padded alike), and where each
-    set's contexts are: one evaluation program serves them all (compiled once, not per set)."""
+def concatenate(
+    sets: Mapping[str, ContextArrays], total: int = 0
+) -> tuple[ContextArrays, dict[str, slice]]:
+    """The sets' contexts laid end to end in one set (they are padded alike), padded at the
+    end to ``total`` contexts, and where each set's contexts are: one evaluation program
+    serves them all (compiled once, not per set). Episode keys are split per context and
+    episode, so the padding changes no real context's episodes."""
     names = sorted(sets)
     # Sibling tables index their own set's contexts (CRM, training only): not merged.
     parts = [sets[n].replace(siblings=None) for n in names]
-    merged = jax.tree.map(lambda *leaves: jnp.concatenate(leaves), *parts)
+    merged = pad_contexts(jax.tree.map(lambda *leaves: jnp.concatenate(leaves), *parts), total)
     offsets = np.cumsum([0] + [sets[n].num_contexts for n in names])
     return merged, {
         n: slice(int(a), int(b)) for n, a, b in zip(names, offsets, offsets[1:], strict=False)
@@ -201,10 +213,20 @@ class Evaluator:
         unroll_threefry_on_cpu()  # same bits, no rolled loop (rmgeco.prng_cpu)
         self.traces = 0
         self.max_steps = horizon(self.setup, self.sets)
-        self.contexts, self.slices = concatenate(self.sets)
+        self.contexts, self.slices = concatenate(self.sets, self.setup.eval_contexts)
         self._run = jax.jit(
             seed_parallel(self._batch, (None, 0, 0), 0, run_seeds(self.setup.config.num_seeds))
         )
+
+    def on(self, sets: Mapping[str, ContextArrays]) -> Evaluator:
+        """The same program on other sets whose merged contexts have the same shapes and
+        whose episodes the same step limit (another run of a study padded to its shapes)."""
+        contexts, slices = concatenate(sets, self.setup.eval_contexts)
+        if not same_shapes(contexts, self.contexts) or horizon(self.setup, sets) != self.max_steps:
+            raise ValueError("Evaluator.on: the sets differ in shapes or in max_steps")
+        other = copy.copy(self)
+        other.sets, other.contexts, other.slices = sets, contexts, slices
+        return other
 
     def __call__(self, params: dqn.Params, keys: jax.Array) -> dict[str, EvalResult]:
         result = self._run(self.contexts, params, keys)

@@ -56,10 +56,20 @@ class ContextArrays(struct.PyTreeNode):
     siblings: jax.Array | None = None
     """int32[C, M]: the contexts sharing each context's env params (CRM's tasks of one
     world, :func:`rmgeco.agents.counterfactual.siblings`); None without CRM."""
+    real: jax.Array | None = None
+    """bool[C]: the contexts of the set; False for padding (:func:`pad_contexts`), which
+    follows them. None: all are real."""
 
     @property
     def num_contexts(self) -> int:
+        """C, padding included."""
         return int(self.potentials.shape[0])
+
+    def num_real(self) -> jax.Array:
+        """int32[]: the real contexts (traced, so padded sets of any size share programs)."""
+        if self.real is None:
+            return jnp.int32(self.num_contexts)
+        return jnp.sum(self.real, dtype=jnp.int32)
 
 
 @dataclass(frozen=True, eq=False)
@@ -73,6 +83,8 @@ class Setup:
     encoder: RMEncoder | None
     num_rm_states: int
     """U: RM states after padding (the width of the 'rm_state' abstract state)."""
+    eval_contexts: int = 0
+    """The evaluation sets' contexts together are padded to this many (:class:`Shapes`)."""
 
     @property
     def env(self) -> Environment:
@@ -96,22 +108,74 @@ def _graph(config: TrainConfig, machine: RewardMachine, alphabet: tuple[str, ...
     )
 
 
-def context_arrays(config: TrainConfig, sets: Mapping[str, MachineSet]) -> dict[str, ContextArrays]:
-    """Each named (machines, batched params) set as :class:`ContextArrays`, padded alike."""
-    machines = [m for ms, _ in sets.values() for m in ms]
+@dataclass(frozen=True)
+class Shapes:
+    """The sizes a run's arrays are padded to. Runs padded to the same sizes (and alike
+    otherwise) trace the same programs, so XLA compiles each once and the compile cache
+    serves the others (:mod:`rmgeco.compile_cache`); a study pads its runs to its largest
+    ones (:func:`rmgeco.experiments.protocol.study_shapes`)."""
+
+    contexts: int
+    """Training contexts (padding ones repeat the last and are never drawn)."""
+    eval_contexts: int
+    """Contexts of every evaluation set together (padding ones evaluated, then dropped)."""
+    states: int
+    edges: int
+    terms: int
+    graph_edges: int
+    slots: int
+    """Parallel-edge slots of the dense GNN backend (1 for the others)."""
+
+    def union(self, other: Shapes) -> Shapes:
+        """The larger of each size."""
+        return Shapes(*(max(a, b) for a, b in zip(dataclasses.astuple(self),
+                                                    dataclasses.astuple(other), strict=True)))  # fmt: skip
+
+
+def _graphs(
+    config: TrainConfig, sets: Mapping[str, Sequence[RewardMachine]]
+) -> dict[str, list[RMGraph]]:
+    machines = [m for ms in sets.values() for m in ms]
     alphabet = machines[0].propositions
     if any(m.propositions != alphabet for m in machines):
         raise ValueError("every reward machine of a run needs the same propositions")
+    return {name: [_graph(config, m, alphabet) for m in ms] for name, ms in sets.items()}
+
+
+def run_shapes(
+    config: TrainConfig, sets: Mapping[str, Sequence[RewardMachine]], train: str,
+    eval_sets: Sequence[str],
+) -> Shapes:  # fmt: skip
+    """The smallest :class:`Shapes` of a run on ``sets[train]`` evaluated on ``eval_sets``."""
+    graphs = _graphs(config, sets)
+    machines = [m for ms in sets.values() for m in ms]
     states, edges, terms = (max(s) for s in zip(*map(machine_sizes, machines), strict=True))
-    graphs = {name: [_graph(config, m, alphabet) for m in ms] for name, (ms, _) in sets.items()}
     num_edges = max(g.num_edges for gs in graphs.values() for g in gs)
-    stacked = {
-        name: stack_graphs([g.padded(states, num_edges) for g in gs]) for name, gs in graphs.items()
-    }
+    slots = 1
+    if config.gnn_backend == "dense":
+        stacked = [
+            stack_graphs([g.padded(states, num_edges) for g in gs]) for gs in graphs.values()
+        ]
+        slots = max(to_dense(bank).slots for bank in stacked)
+    return Shapes(len(sets[train]), sum(len(sets[n]) for n in eval_sets), states, edges, terms,
+                  num_edges, slots)  # fmt: skip
+
+
+def context_arrays(
+    config: TrainConfig, sets: Mapping[str, MachineSet], shapes: Shapes | None = None
+) -> dict[str, ContextArrays]:
+    """Each named (machines, batched params) set as :class:`ContextArrays`, padded alike:
+    to the machines' own largest sizes, or to ``shapes`` (which must hold them)."""
+    machines = {name: ms for name, (ms, _) in sets.items()}
+    if shapes is None:
+        shapes = run_shapes(config, machines, next(iter(sets)), ())
+    states, edges, terms = shapes.states, shapes.edges, shapes.terms
+    graphs = _graphs(config, machines)
+    stacked = {name: stack_graphs([g.padded(states, shapes.graph_edges) for g in gs])
+               for name, gs in graphs.items()}  # fmt: skip
     banks: dict[str, RMGraph | DenseGraph] = dict(stacked)
     if config.gnn_backend == "dense":  # one slot count for every set: one GNN program
-        slots = max(to_dense(bank).slots for bank in stacked.values())
-        banks = {name: to_dense(bank, slots) for name, bank in stacked.items()}
+        banks = {name: to_dense(bank, shapes.slots) for name, bank in stacked.items()}
     out = {}
     for name, (ms, params) in sets.items():
         phi = np.zeros((len(ms), states), np.float32)
@@ -124,8 +188,32 @@ def context_arrays(config: TrainConfig, sets: Mapping[str, MachineSet]) -> dict[
             potentials=jnp.asarray(phi),
             graphs=jax.tree.map(jnp.asarray, bank) if config.geco else None,
             siblings=jnp.asarray(siblings(params, len(ms))) if config.counterfactual else None,
+            real=jnp.ones(len(ms), bool),
         )
     return out
+
+
+def same_shapes(a: Any, b: Any) -> bool:
+    """Whether two pytrees have one structure and the same shapes and dtypes (so a program
+    traced for one runs the other without tracing again)."""
+    structure: Any = jax.tree.structure(a)  # PyTreeDef compares with ==; its stub does not say
+    if structure != jax.tree.structure(b):
+        return False
+    shape = lambda leaf: (jnp.shape(leaf), jnp.result_type(leaf))  # noqa: E731
+    return all(shape(x) == shape(y) for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b),
+                                                    strict=True))  # fmt: skip
+
+
+def pad_contexts(contexts: ContextArrays, count: int) -> ContextArrays:
+    """``contexts`` with copies of its last context appended up to ``count``, marked not
+    ``real``: never drawn for an episode, dropped from evaluations."""
+    extra = count - contexts.num_contexts
+    if extra <= 0:
+        return contexts
+    padded = jax.tree.map(lambda leaf: jnp.concatenate([leaf, jnp.repeat(leaf[-1:], extra, 0)]),
+                          contexts)  # fmt: skip
+    real = jnp.ones(contexts.num_contexts, bool) if contexts.real is None else contexts.real
+    return padded.replace(real=jnp.concatenate([real, jnp.zeros(extra, bool)]))
 
 
 def make_encoder(config: TrainConfig) -> RMEncoder | None:
@@ -140,15 +228,24 @@ def make_encoder(config: TrainConfig) -> RMEncoder | None:
 
 
 def make_setup(
-    config: TrainConfig, contexts: ContextSet, eval_sets: Sequence[str] = ("source", "target")
+    config: TrainConfig,
+    contexts: ContextSet,
+    eval_sets: Sequence[str] = ("source", "target"),
+    shapes: Shapes | None = None,
 ) -> tuple[Setup, ContextArrays, dict[str, ContextArrays]]:
     """The setup of a run on ``contexts``'s source set, with the named sets (those that
-    have contexts) to evaluate on: ``(setup, training arrays, evaluation arrays by name)``."""
+    have contexts) to evaluate on: ``(setup, training arrays, evaluation arrays by name)``;
+    padded to ``shapes`` (e.g. a study's, :class:`Shapes`) where given."""
     names = [n for n in eval_sets if contexts.contexts(n)]  # type: ignore[arg-type]
     sets = {n: (contexts.machines(n), contexts.params(n)) for n in {"source", *names}}  # type: ignore[arg-type]
     task = contexts.task
     check_contexts(task, [*contexts.source, *contexts.target])
-    arrays = context_arrays(config, sets)
+    own = run_shapes(config, {n: ms for n, (ms, _) in sets.items()}, "source", names)
+    shapes = own if shapes is None else own.union(shapes)
+    if config.abstract_state and config.abstract_state_kind == "rm_state":
+        # The one-hot's width sizes the Q-network: padding it would change the run.
+        shapes = dataclasses.replace(shapes, states=own.states)
+    arrays = context_arrays(config, sets, shapes)
     algorithm = make_algorithm(config.algo, config.geco_frozen)
     num_rm_states = int(arrays["source"].potentials.shape[1])
     spec = NetworkSpec(
@@ -160,8 +257,10 @@ def make_setup(
     setup = Setup(
         config=config, task=task, algorithm=algorithm, network=algorithm.make_network(spec),
         encoder=make_encoder(config), num_rm_states=num_rm_states,
+        eval_contexts=shapes.eval_contexts,
     )  # fmt: skip
-    return setup, arrays["source"], {n: arrays[n] for n in names}
+    train = pad_contexts(arrays["source"], shapes.contexts)
+    return setup, train, {n: arrays[n] for n in names}
 
 
 def encode_bank(

@@ -24,6 +24,7 @@ the RM started from the first label (:mod:`rmgeco.agents.episodes`). An algorith
 from __future__ import annotations
 
 import collections
+import copy
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -42,7 +43,7 @@ from rmgeco.agents.episodes import (
     task_reward_of,
 )
 from rmgeco.agents.seeds import pad_seeds, run_seeds, seed_keys, seed_parallel
-from rmgeco.agents.setup import ContextArrays, Setup, agent_inputs, encode_bank
+from rmgeco.agents.setup import ContextArrays, Setup, agent_inputs, encode_bank, same_shapes
 from rmgeco.agents.train_config import TrainConfig
 from rmgeco.prng_cpu import unroll_threefry_on_cpu
 
@@ -299,6 +300,15 @@ class Trainer:
         refresh = seed_parallel(self._refresh_batch, (None, axes), axes, self.num_run_seeds)
         self._refresh = jax.jit(refresh)
         self._chunk = jax.jit(chunk, donate_argnums=1)
+
+    def on(self, contexts: ContextArrays) -> Trainer:
+        """The same programs on other contexts of the same shapes (another run of a study
+        padded to its shapes): nothing is traced or compiled again."""
+        if not same_shapes(contexts, self.contexts):
+            raise ValueError("Trainer.on: the contexts differ in structure or shapes")
+        other = copy.copy(self)
+        other.contexts = contexts
+        return other
 
     def init(self, keys: jax.Array, embed_params: Any = None) -> TrainState:
         """Fresh runs, one per key, padded to ``num_run_seeds`` (:func:`pad_seeds`);

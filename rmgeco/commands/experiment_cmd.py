@@ -56,7 +56,7 @@ def run_study(
     per_seed = study_metrics(config, store.read_evals())
     rows = metric_rows(per_seed)
     store.write_metrics(rows)
-    text = summary_markdown(config, rows, time.perf_counter() - began)
+    text = summary_markdown(config, rows, time.perf_counter() - began, store.unit_seconds())
     text += claims_markdown(claim_rows(per_seed))
     store.write_summary(text)
     return text

@@ -18,7 +18,7 @@ way per source context: ``source_time_to_threshold``, ``source_auc`` and ``sourc
 from __future__ import annotations
 
 from collections import defaultdict
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -180,10 +180,14 @@ def _cell(stats: dict[str, float], form: str = "{:.2f}") -> str:
 
 
 def summary_markdown(
-    config: ExperimentConfig, rows: Sequence[dict[str, Any]], seconds: float | None = None
+    config: ExperimentConfig,
+    rows: Sequence[dict[str, Any]],
+    seconds: float | None = None,
+    unit_seconds: Mapping[str, Mapping[str, float]] | None = None,
 ) -> str:
     """``summary.md``: one table row per (sector, variant, source size), metrics as
-    ``mean [CI]``."""
+    ``mean [CI]``; ``seconds``: this process's wall time; ``unit_seconds``: each run's
+    (``ResultsStore.unit_seconds``), summed with their compile time."""
     cells: dict[tuple, dict[str, dict[str, float]]] = defaultdict(lambda: defaultdict(dict))
     for row in rows:
         key = (str(row["sector_size"]), row["variant"], int(row["source_size"]))
@@ -215,4 +219,10 @@ def summary_markdown(
                          f"{_cell(stats['source_final'])} |")  # fmt: skip
     if seconds is not None:
         lines += ["", f"Wall time: {seconds / 60:.1f} min."]
+    if unit_seconds:
+        wall = sum(s["wall"] for s in unit_seconds.values())
+        compiling = sum(s["compile"] for s in unit_seconds.values())
+        lines += ["", f"Runs: {len(unit_seconds)}, {wall / 60:.1f} min in all, of which "
+                  f"{compiling / 60:.1f} min ({compiling / max(wall, 1e-9):.0%}) compiling "
+                  "programs (tracing, lowering, XLA or the compile cache)."]  # fmt: skip
     return "\n".join(lines) + "\n"

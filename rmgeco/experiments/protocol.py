@@ -19,7 +19,8 @@ same results as an uninterrupted one (every run is a pure function of its seeds)
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
+import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -28,11 +29,12 @@ import jax
 import jax.numpy as jnp
 
 from rmgeco.agents import checkpoint
-from rmgeco.agents.runner import Results, Runner
-from rmgeco.agents.setup import make_setup
+from rmgeco.agents.runner import LOOP_FIELDS, Results, Runner
+from rmgeco.agents.setup import Shapes, make_setup, run_shapes
 from rmgeco.agents.start import StartFrom
 from rmgeco.agents.tensorboard import write_events
 from rmgeco.agents.train import pad_seeds, run_seeds, seed_keys
+from rmgeco.agents.train_config import TrainConfig
 from rmgeco.core.contexts import ContextSet
 from rmgeco.core.task import parse_resolution
 from rmgeco.experiments.config import ExperimentConfig, sector_label
@@ -102,11 +104,58 @@ def store_rows(unit: Unit, results: Results, swapped: bool) -> list[dict[str, An
     return rows
 
 
-def _runner(config: ExperimentConfig, unit: Unit, contexts: ContextSet) -> tuple[Runner, Any]:
+def unit_contexts(config: ExperimentConfig, unit: Unit) -> ContextSet:
+    """The context set a unit trains on (its source set, or the target for the target
+    phases) and is evaluated on (both sets)."""
+    contexts = context_set(config, unit.sector_size, max(unit.source_size, 1))
+    return contexts if unit.phase == "source" else on_target(contexts)
+
+
+def _eval_sets(contexts: ContextSet) -> tuple[str, ...]:
+    return ("source", "target") if contexts.target else ("source",)
+
+
+def study_shapes(config: ExperimentConfig, units: Sequence[Unit]) -> dict[str, Shapes]:
+    """Per sector size, the largest :class:`Shapes` of its units: every unit of one sector
+    size is padded to them, so runs of one variant share their compiled programs (and
+    results are the same as unpadded: the padding is never drawn and is dropped)."""
+    shapes: dict[str, Shapes] = {}
+    for unit in units:
+        contexts = unit_contexts(config, unit)
+        train_config = config.train_config(unit.variant, unit.phase)
+        names = [n for n in _eval_sets(contexts) if contexts.contexts(n)]  # type: ignore[arg-type]
+        sets = {n: contexts.machines(n) for n in {"source", *names}}  # type: ignore[arg-type]
+        own = run_shapes(train_config, sets, "source", names)
+        known = shapes.get(unit.sector_size)
+        shapes[unit.sector_size] = own if known is None else known.union(own)
+    return shapes
+
+
+Runners = dict[tuple[Any, ...], Runner]
+"""Compiled runners of a study by (program config, sector size), for runs to share."""
+
+
+def _runner(
+    config: ExperimentConfig, unit: Unit, contexts: ContextSet, shapes: Shapes | None,
+    runners: Runners | None,
+) -> tuple[Runner, Any]:  # fmt: skip
+    """The unit's runner: an earlier unit's on this unit's arrays when their programs are
+    the same (same config up to the loop's fields, same padded shapes), else a new one."""
     train_config = config.train_config(unit.variant, unit.phase)
-    sets = ("source", "target") if contexts.target else ("source",)
-    setup, arrays, eval_sets = make_setup(train_config, contexts, sets)
-    return Runner(setup, arrays, eval_sets), train_config
+    setup, arrays, eval_sets = make_setup(train_config, contexts, _eval_sets(contexts), shapes)
+    loop_free = dataclasses.replace(
+        train_config, **{f: getattr(TrainConfig(), f) for f in LOOP_FIELDS}
+    )
+    key = (loop_free, unit.sector_size, shapes)
+    if runners is not None and key in runners:
+        try:
+            return runners[key].on(arrays, eval_sets), train_config
+        except ValueError:
+            pass  # other shapes after all (e.g. another step limit): compile anew
+    runner = Runner(setup, arrays, eval_sets)
+    if runners is not None:
+        runners[key] = runner
+    return runner, train_config
 
 
 def _like(runner: Runner, seeds: int, part: Callable[[Any], Any]) -> Any:
@@ -117,13 +166,17 @@ def _like(runner: Runner, seeds: int, part: Callable[[Any], Any]) -> Any:
 
 
 def run_unit(
-    config: ExperimentConfig, store: ResultsStore, unit: Unit, events: Path | None = None
-) -> None:
+    config: ExperimentConfig, store: ResultsStore, unit: Unit, events: Path | None = None,
+    shapes: Shapes | None = None, runners: Runners | None = None,
+) -> None:  # fmt: skip
     """Train one unit and save its rows (and a source's weights) to the store; with
-    ``events``, also its TensorBoard event files in ``events/<unit>/seed_<i>``."""
-    contexts = context_set(config, unit.sector_size, max(unit.source_size, 1))
+    ``events``, also its TensorBoard event files in ``events/<unit>/seed_<i>``; padded to
+    ``shapes`` (:func:`study_shapes`) where given, reusing the compiled ``runners`` of
+    earlier units where their programs are the same."""
+    began = time.perf_counter()
+    contexts = unit_contexts(config, unit)
     if unit.phase == "source":
-        runner, train_config = _runner(config, unit, contexts)
+        runner, train_config = _runner(config, unit, contexts, shapes, runners)
         results = runner.run(train_config)
         _events(events, unit, results, swapped=False)
         params_of = runner.setup.algorithm.params
@@ -135,9 +188,10 @@ def run_unit(
                 lambda leaf: leaf[: config.train.num_seeds], _buffer(results.state)
             )
             blobs["buffer"] = checkpoint.to_bytes(buffer)
-        store.save_unit(unit.name, store_rows(unit, results, False), extra_files=blobs)
+        store.save_unit(unit.name, store_rows(unit, results, False), extra_files=blobs,
+                        seconds=_seconds(began, results))  # fmt: skip
         return
-    runner, train_config = _runner(config, unit, on_target(contexts))
+    runner, train_config = _runner(config, unit, contexts, shapes, runners)
     start = None
     if unit.phase == "transfer":
         source = unit.source().name
@@ -151,7 +205,13 @@ def run_unit(
         start = StartFrom(params, buffer)
     results = runner.run(train_config, start=start)
     _events(events, unit, results, swapped=True)
-    store.save_unit(unit.name, store_rows(unit, results, True))
+    store.save_unit(unit.name, store_rows(unit, results, True), seconds=_seconds(began, results))
+
+
+def _seconds(began: float, results: Results) -> dict[str, float]:
+    """A unit's wall time and the part of it spent compiling (tracing, lowering, XLA
+    compilation or reading the compile cache)."""
+    return {"wall": time.perf_counter() - began, "compile": results.timings["compile_seconds"]}
 
 
 def _events(events: Path | None, unit: Unit, results: Results, swapped: bool) -> None:
@@ -185,7 +245,9 @@ def run_experiment(
     todo = [unit for unit in units if not store.is_done(unit.name)]
     if len(todo) < len(units):
         report(f"resuming: {len(units) - len(todo)} of {len(units)} runs already done")
+    shapes = study_shapes(config, units)
+    runners: Runners = {}
     for i, unit in enumerate(todo, 1):
         report(f"[{i}/{len(todo)}] {unit.name}")
-        run_unit(config, store, unit, events)
+        run_unit(config, store, unit, events, shapes[unit.sector_size], runners)
     store.write_evals()

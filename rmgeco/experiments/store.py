@@ -257,9 +257,11 @@ class ResultsStore:
     def save_unit(
         self, unit: str, rows: Iterable[Mapping[str, Any]],
         extra_files: Mapping[str, bytes] | None = None,
+        seconds: Mapping[str, float] | None = None,
     ) -> None:  # fmt: skip
         """Save a unit's evaluation rows (each with every :data:`EVAL_COLUMNS` key; values
-        may be ``None``) and its blobs (``extra_files``: name -> bytes), then mark it done."""
+        may be ``None``) and its blobs (``extra_files``: name -> bytes), then mark it done;
+        ``seconds`` (e.g. ``wall``, ``compile``) go into the done marker."""
         if self.is_done(unit):
             raise StoreError(f"unit {unit!r} is already done in {self.folder}; results are "
                              "never overwritten")  # fmt: skip
@@ -269,8 +271,20 @@ class ResultsStore:
         table, marker = self._paths(unit)
         write_text_atomic(table, text)
         digest = hashlib.sha256(text.encode()).hexdigest()
-        done = {"unit": unit, "csv_sha256": digest, "blobs": sorted(extra_files or {})}
+        done: dict[str, Any] = {"unit": unit, "csv_sha256": digest,
+                                "blobs": sorted(extra_files or {})}  # fmt: skip
+        if seconds is not None:
+            done["seconds"] = {k: round(float(v), 3) for k, v in seconds.items()}
         write_text_atomic(marker, json.dumps(done, indent=2) + "\n")  # last: done
+
+    def unit_seconds(self) -> dict[str, dict[str, float]]:
+        """The ``seconds`` each done unit recorded (units saved without them are left out)."""
+        out = {}
+        for marker in sorted((self.folder / UNITS).glob("*.done")):
+            done = json.loads(marker.read_text())
+            if "seconds" in done and self.is_done(done["unit"]):
+                out[done["unit"]] = done["seconds"]
+        return out
 
     def _blob_path(self, unit: str, name: str) -> Path:
         if not isinstance(name, str) or not _BLOB_NAME.fullmatch(name):
