@@ -40,9 +40,9 @@ def new_episode(
     context_key, reset_key = jax.random.split(key)
     if setup.config.context_order == "round_robin":
         after = jnp.int32(-1) if previous is None else jnp.asarray(previous, jnp.int32)
-        context = (after + 1) % contexts.num_real()
-    else:  # over the real contexts only: padding ones (at the end) are never drawn
-        context = jax.random.randint(context_key, (), 0, contexts.num_real())
+        context = (after + 1) % contexts.num_contexts
+    else:
+        context = jax.random.randint(context_key, (), 0, contexts.num_contexts)
     params = take(contexts.params, context)
     obs, env_state = setup.env.reset(reset_key, params)
     label = setup.task.labels(env_state, params)

@@ -29,7 +29,6 @@ from rmgeco.agents.setup import (
     Setup,
     agent_inputs,
     encode_bank,
-    pad_contexts,
     same_shapes,
 )
 from rmgeco.prng_cpu import unroll_threefry_on_cpu
@@ -179,17 +178,13 @@ def horizon(setup: Setup, sets: Mapping[str, ContextArrays]) -> int:
     return longest
 
 
-def concatenate(
-    sets: Mapping[str, ContextArrays], total: int = 0
-) -> tuple[ContextArrays, dict[str, slice]]:
-    """The sets' contexts laid end to end in one set (they are padded alike), padded at the
-    end to ``total`` contexts, and where each set's contexts are: one evaluation program
-    serves them all (compiled once, not per set). Episode keys are split per context and
-    episode, so the padding changes no real context's episodes."""
+def concatenate(sets: Mapping[str, ContextArrays]) -> tuple[ContextArrays, dict[str, slice]]:
+    """The sets' contexts laid end to end in one set (they are padded alike), and where each
+    set's contexts are: one evaluation program serves them all (compiled once, not per set)."""
     names = sorted(sets)
     # Sibling tables index their own set's contexts (CRM, training only): not merged.
     parts = [sets[n].replace(siblings=None) for n in names]
-    merged = pad_contexts(jax.tree.map(lambda *leaves: jnp.concatenate(leaves), *parts), total)
+    merged = jax.tree.map(lambda *leaves: jnp.concatenate(leaves), *parts)
     offsets = np.cumsum([0] + [sets[n].num_contexts for n in names])
     return merged, {
         n: slice(int(a), int(b)) for n, a, b in zip(names, offsets, offsets[1:], strict=False)
@@ -213,7 +208,7 @@ class Evaluator:
         unroll_threefry_on_cpu()  # same bits, no rolled loop (rmgeco.prng_cpu)
         self.traces = 0
         self.max_steps = horizon(self.setup, self.sets)
-        self.contexts, self.slices = concatenate(self.sets, self.setup.eval_contexts)
+        self.contexts, self.slices = concatenate(self.sets)
         self._run = jax.jit(
             seed_parallel(self._batch, (None, 0, 0), 0, run_seeds(self.setup.config.num_seeds))
         )
@@ -221,7 +216,7 @@ class Evaluator:
     def on(self, sets: Mapping[str, ContextArrays]) -> Evaluator:
         """The same program on other sets whose merged contexts have the same shapes and
         whose episodes the same step limit (another run of a study padded to its shapes)."""
-        contexts, slices = concatenate(sets, self.setup.eval_contexts)
+        contexts, slices = concatenate(sets)
         if not same_shapes(contexts, self.contexts) or horizon(self.setup, sets) != self.max_steps:
             raise ValueError("Evaluator.on: the sets differ in shapes or in max_steps")
         other = copy.copy(self)

@@ -15,7 +15,6 @@ stopped; each seed's ``stop_step`` says where the original would have ended it.
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import time
 from collections.abc import Sequence
@@ -115,18 +114,12 @@ class Runner:
 
     def __init__(
         self, setup: Setup, contexts: ContextArrays, eval_sets: dict[str, ContextArrays],
-        trainer: Trainer | None = None,
+        trainer: Trainer | None = None, evaluator: Evaluator | None = None,
     ) -> None:  # fmt: skip
         self.setup = setup
-        self.trainer = trainer or Trainer(setup, contexts)  # or one already compiled
-        self.evaluator = Evaluator(setup, eval_sets, setup.config.eval_episodes)
-
-    def on(self, contexts: ContextArrays, eval_sets: dict[str, ContextArrays]) -> Runner:
-        """The same compiled programs on other contexts of the same shapes (a ValueError
-        otherwise): a study's runs padded to its shapes share them (:class:`Shapes`)."""
-        other = copy.copy(self)
-        other.trainer, other.evaluator = self.trainer.on(contexts), self.evaluator.on(eval_sets)
-        return other
+        # Or programs already compiled, moved onto these arrays (rmgeco.experiments.programs).
+        self.trainer = trainer or Trainer(setup, contexts)
+        self.evaluator = evaluator or Evaluator(setup, eval_sets, setup.config.eval_episodes)
 
     def run(
         self, config: TrainConfig | None = None, embed_params: Any = None,

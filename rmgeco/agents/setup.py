@@ -56,20 +56,10 @@ class ContextArrays(struct.PyTreeNode):
     siblings: jax.Array | None = None
     """int32[C, M]: the contexts sharing each context's env params (CRM's tasks of one
     world, :func:`rmgeco.agents.counterfactual.siblings`); None without CRM."""
-    real: jax.Array | None = None
-    """bool[C]: the contexts of the set; False for padding (:func:`pad_contexts`), which
-    follows them. None: all are real."""
 
     @property
     def num_contexts(self) -> int:
-        """C, padding included."""
         return int(self.potentials.shape[0])
-
-    def num_real(self) -> jax.Array:
-        """int32[]: the real contexts (traced, so padded sets of any size share programs)."""
-        if self.real is None:
-            return jnp.int32(self.num_contexts)
-        return jnp.sum(self.real, dtype=jnp.int32)
 
 
 @dataclass(frozen=True, eq=False)
@@ -83,8 +73,6 @@ class Setup:
     encoder: RMEncoder | None
     num_rm_states: int
     """U: RM states after padding (the width of the 'rm_state' abstract state)."""
-    eval_contexts: int = 0
-    """The evaluation sets' contexts together are padded to this many (:class:`Shapes`)."""
 
     @property
     def env(self) -> Environment:
@@ -110,15 +98,11 @@ def _graph(config: TrainConfig, machine: RewardMachine, alphabet: tuple[str, ...
 
 @dataclass(frozen=True)
 class Shapes:
-    """The sizes a run's arrays are padded to. Runs padded to the same sizes (and alike
-    otherwise) trace the same programs, so XLA compiles each once and the compile cache
-    serves the others (:mod:`rmgeco.compile_cache`); a study pads its runs to its largest
-    ones (:func:`rmgeco.experiments.protocol.study_shapes`)."""
+    """The sizes a run's reward machines and graphs are padded to. A study raises every
+    run of one sector size to its largest edge, term and graph-edge counts
+    (:func:`rmgeco.experiments.protocol.study_shapes`, :meth:`within`), so runs with as many
+    contexts trace the same programs and share them."""
 
-    contexts: int
-    """Training contexts (padding ones repeat the last and are never drawn)."""
-    eval_contexts: int
-    """Contexts of every evaluation set together (padding ones evaluated, then dropped)."""
     states: int
     edges: int
     terms: int
@@ -131,6 +115,16 @@ class Shapes:
         return Shapes(*(max(a, b) for a, b in zip(dataclasses.astuple(self),
                                                     dataclasses.astuple(other), strict=True)))  # fmt: skip
 
+    def within(self, study: Shapes) -> Shapes:
+        """These sizes with the edges, terms and graph edges raised to ``study``'s: the
+        padding that changes no result. Padded edges and terms never hold (boolean
+        ops) and the dense GNN's grid is built from the real edges on the host. States and
+        slots stay: more of them would change the GNN's sums in the last bits."""
+        return dataclasses.replace(
+            self, edges=max(self.edges, study.edges), terms=max(self.terms, study.terms),
+            graph_edges=max(self.graph_edges, study.graph_edges),
+        )  # fmt: skip
+
 
 def _graphs(
     config: TrainConfig, sets: Mapping[str, Sequence[RewardMachine]]
@@ -142,11 +136,8 @@ def _graphs(
     return {name: [_graph(config, m, alphabet) for m in ms] for name, ms in sets.items()}
 
 
-def run_shapes(
-    config: TrainConfig, sets: Mapping[str, Sequence[RewardMachine]], train: str,
-    eval_sets: Sequence[str],
-) -> Shapes:  # fmt: skip
-    """The smallest :class:`Shapes` of a run on ``sets[train]`` evaluated on ``eval_sets``."""
+def run_shapes(config: TrainConfig, sets: Mapping[str, Sequence[RewardMachine]]) -> Shapes:
+    """The smallest :class:`Shapes` of a run on these machine sets."""
     graphs = _graphs(config, sets)
     machines = [m for ms in sets.values() for m in ms]
     states, edges, terms = (max(s) for s in zip(*map(machine_sizes, machines), strict=True))
@@ -157,8 +148,7 @@ def run_shapes(
             stack_graphs([g.padded(states, num_edges) for g in gs]) for gs in graphs.values()
         ]
         slots = max(to_dense(bank).slots for bank in stacked)
-    return Shapes(len(sets[train]), sum(len(sets[n]) for n in eval_sets), states, edges, terms,
-                  num_edges, slots)  # fmt: skip
+    return Shapes(states, edges, terms, num_edges, slots)
 
 
 def context_arrays(
@@ -168,7 +158,7 @@ def context_arrays(
     to the machines' own largest sizes, or to ``shapes`` (which must hold them)."""
     machines = {name: ms for name, (ms, _) in sets.items()}
     if shapes is None:
-        shapes = run_shapes(config, machines, next(iter(sets)), ())
+        shapes = run_shapes(config, machines)
     states, edges, terms = shapes.states, shapes.edges, shapes.terms
     graphs = _graphs(config, machines)
     stacked = {name: stack_graphs([g.padded(states, shapes.graph_edges) for g in gs])
@@ -188,7 +178,6 @@ def context_arrays(
             potentials=jnp.asarray(phi),
             graphs=jax.tree.map(jnp.asarray, bank) if config.geco else None,
             siblings=jnp.asarray(siblings(params, len(ms))) if config.counterfactual else None,
-            real=jnp.ones(len(ms), bool),
         )
     return out
 
@@ -202,18 +191,6 @@ def same_shapes(a: Any, b: Any) -> bool:
     shape = lambda leaf: (jnp.shape(leaf), jnp.result_type(leaf))  # noqa: E731
     return all(shape(x) == shape(y) for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b),
                                                     strict=True))  # fmt: skip
-
-
-def pad_contexts(contexts: ContextArrays, count: int) -> ContextArrays:
-    """``contexts`` with copies of its last context appended up to ``count``, marked not
-    ``real``: never drawn for an episode, dropped from evaluations."""
-    extra = count - contexts.num_contexts
-    if extra <= 0:
-        return contexts
-    padded = jax.tree.map(lambda leaf: jnp.concatenate([leaf, jnp.repeat(leaf[-1:], extra, 0)]),
-                          contexts)  # fmt: skip
-    real = jnp.ones(contexts.num_contexts, bool) if contexts.real is None else contexts.real
-    return padded.replace(real=jnp.concatenate([real, jnp.zeros(extra, bool)]))
 
 
 def make_encoder(config: TrainConfig) -> RMEncoder | None:
@@ -235,16 +212,13 @@ def make_setup(
 ) -> tuple[Setup, ContextArrays, dict[str, ContextArrays]]:
     """The setup of a run on ``contexts``'s source set, with the named sets (those that
     have contexts) to evaluate on: ``(setup, training arrays, evaluation arrays by name)``;
-    padded to ``shapes`` (e.g. a study's, :class:`Shapes`) where given."""
+    padded towards ``shapes`` (a study's, :meth:`Shapes.within`) where given."""
     names = [n for n in eval_sets if contexts.contexts(n)]  # type: ignore[arg-type]
     sets = {n: (contexts.machines(n), contexts.params(n)) for n in {"source", *names}}  # type: ignore[arg-type]
     task = contexts.task
     check_contexts(task, [*contexts.source, *contexts.target])
-    own = run_shapes(config, {n: ms for n, (ms, _) in sets.items()}, "source", names)
-    shapes = own if shapes is None else own.union(shapes)
-    if config.abstract_state and config.abstract_state_kind == "rm_state":
-        # The one-hot's width sizes the Q-network: padding it would change the run.
-        shapes = dataclasses.replace(shapes, states=own.states)
+    own = run_shapes(config, {n: ms for n, (ms, _) in sets.items()})
+    shapes = own if shapes is None else own.within(shapes)
     arrays = context_arrays(config, sets, shapes)
     algorithm = make_algorithm(config.algo, config.geco_frozen)
     num_rm_states = int(arrays["source"].potentials.shape[1])
@@ -257,10 +231,8 @@ def make_setup(
     setup = Setup(
         config=config, task=task, algorithm=algorithm, network=algorithm.make_network(spec),
         encoder=make_encoder(config), num_rm_states=num_rm_states,
-        eval_contexts=shapes.eval_contexts,
     )  # fmt: skip
-    train = pad_contexts(arrays["source"], shapes.contexts)
-    return setup, train, {n: arrays[n] for n in names}
+    return setup, arrays["source"], {n: arrays[n] for n in names}
 
 
 def encode_bank(

@@ -29,15 +29,15 @@ import jax
 import jax.numpy as jnp
 
 from rmgeco.agents import checkpoint
-from rmgeco.agents.runner import LOOP_FIELDS, Results, Runner
+from rmgeco.agents.runner import Results, Runner
 from rmgeco.agents.setup import Shapes, make_setup, run_shapes
 from rmgeco.agents.start import StartFrom
 from rmgeco.agents.tensorboard import write_events
 from rmgeco.agents.train import pad_seeds, run_seeds, seed_keys
-from rmgeco.agents.train_config import TrainConfig
 from rmgeco.core.contexts import ContextSet
 from rmgeco.core.task import parse_resolution
 from rmgeco.experiments.config import ExperimentConfig, sector_label
+from rmgeco.experiments.programs import Programs
 from rmgeco.experiments.store import ResultsStore
 from rmgeco.registry import get_context_space
 
@@ -116,46 +116,31 @@ def _eval_sets(contexts: ContextSet) -> tuple[str, ...]:
 
 
 def study_shapes(config: ExperimentConfig, units: Sequence[Unit]) -> dict[str, Shapes]:
-    """Per sector size, the largest :class:`Shapes` of its units: every unit of one sector
-    size is padded to them, so runs of one variant share their compiled programs (and
-    results are the same as unpadded: the padding is never drawn and is dropped)."""
+    """Per sector size, the largest :class:`Shapes` of its units' reward machines: every
+    unit of one sector size is padded to them (exactly: results do not change), so units
+    with as many contexts have arrays of the same shapes and share programs
+    (:mod:`rmgeco.experiments.programs`)."""
     shapes: dict[str, Shapes] = {}
     for unit in units:
         contexts = unit_contexts(config, unit)
         train_config = config.train_config(unit.variant, unit.phase)
         names = [n for n in _eval_sets(contexts) if contexts.contexts(n)]  # type: ignore[arg-type]
-        sets = {n: contexts.machines(n) for n in {"source", *names}}  # type: ignore[arg-type]
-        own = run_shapes(train_config, sets, "source", names)
+        own = run_shapes(train_config, {n: contexts.machines(n) for n in {"source", *names}})  # type: ignore[arg-type]
         known = shapes.get(unit.sector_size)
         shapes[unit.sector_size] = own if known is None else known.union(own)
     return shapes
 
 
-Runners = dict[tuple[Any, ...], Runner]
-"""Compiled runners of a study by (program config, sector size), for runs to share."""
-
-
 def _runner(
     config: ExperimentConfig, unit: Unit, contexts: ContextSet, shapes: Shapes | None,
-    runners: Runners | None,
+    programs: Programs | None,
 ) -> tuple[Runner, Any]:  # fmt: skip
-    """The unit's runner: an earlier unit's on this unit's arrays when their programs are
-    the same (same config up to the loop's fields, same padded shapes), else a new one."""
+    """The unit's runner, with programs of earlier units where they fit (``programs``)."""
     train_config = config.train_config(unit.variant, unit.phase)
     setup, arrays, eval_sets = make_setup(train_config, contexts, _eval_sets(contexts), shapes)
-    loop_free = dataclasses.replace(
-        train_config, **{f: getattr(TrainConfig(), f) for f in LOOP_FIELDS}
-    )
-    key = (loop_free, unit.sector_size, shapes)
-    if runners is not None and key in runners:
-        try:
-            return runners[key].on(arrays, eval_sets), train_config
-        except ValueError:
-            pass  # other shapes after all (e.g. another step limit): compile anew
-    runner = Runner(setup, arrays, eval_sets)
-    if runners is not None:
-        runners[key] = runner
-    return runner, train_config
+    if programs is None:
+        return Runner(setup, arrays, eval_sets), train_config
+    return programs.runner(setup, arrays, eval_sets, unit.sector_size), train_config
 
 
 def _like(runner: Runner, seeds: int, part: Callable[[Any], Any]) -> Any:
@@ -167,16 +152,16 @@ def _like(runner: Runner, seeds: int, part: Callable[[Any], Any]) -> Any:
 
 def run_unit(
     config: ExperimentConfig, store: ResultsStore, unit: Unit, events: Path | None = None,
-    shapes: Shapes | None = None, runners: Runners | None = None,
+    shapes: Shapes | None = None, programs: Programs | None = None,
 ) -> None:  # fmt: skip
     """Train one unit and save its rows (and a source's weights) to the store; with
     ``events``, also its TensorBoard event files in ``events/<unit>/seed_<i>``; padded to
-    ``shapes`` (:func:`study_shapes`) where given, reusing the compiled ``runners`` of
-    earlier units where their programs are the same."""
+    ``shapes`` (:func:`study_shapes`) where given, with the compiled ``programs`` of
+    earlier units where they fit."""
     began = time.perf_counter()
     contexts = unit_contexts(config, unit)
     if unit.phase == "source":
-        runner, train_config = _runner(config, unit, contexts, shapes, runners)
+        runner, train_config = _runner(config, unit, contexts, shapes, programs)
         results = runner.run(train_config)
         _events(events, unit, results, swapped=False)
         params_of = runner.setup.algorithm.params
@@ -191,7 +176,7 @@ def run_unit(
         store.save_unit(unit.name, store_rows(unit, results, False), extra_files=blobs,
                         seconds=_seconds(began, results))  # fmt: skip
         return
-    runner, train_config = _runner(config, unit, contexts, shapes, runners)
+    runner, train_config = _runner(config, unit, contexts, shapes, programs)
     start = None
     if unit.phase == "transfer":
         source = unit.source().name
@@ -237,17 +222,20 @@ def _final(results: Results, params_of: Callable[[Any], Any]) -> Any:
 
 def run_experiment(
     config: ExperimentConfig, store: ResultsStore, report: Callable[[str], None] = print,
-    events: Path | None = None,
+    events: Path | None = None, programs: Programs | None = None, share: bool = True,
 ) -> None:  # fmt: skip
     """Every unit not done yet, in order; then the combined evaluation table (``events``:
-    TensorBoard files too, see :func:`run_unit`)."""
+    TensorBoard files too, see :func:`run_unit`). Units share compiled programs through
+    ``programs`` (a new :class:`Programs` by default), unless ``share`` is off."""
     units = plan(config)
     todo = [unit for unit in units if not store.is_done(unit.name)]
     if len(todo) < len(units):
         report(f"resuming: {len(units) - len(todo)} of {len(units)} runs already done")
     shapes = study_shapes(config, units)
-    runners: Runners = {}
+    if share and programs is None:
+        programs = Programs()
     for i, unit in enumerate(todo, 1):
         report(f"[{i}/{len(todo)}] {unit.name}")
-        run_unit(config, store, unit, events, shapes[unit.sector_size], runners)
+        run_unit(config, store, unit, events, shapes[unit.sector_size],
+                 programs if share else None)  # fmt: skip
     store.write_evals()
