@@ -219,6 +219,8 @@ def make_setup(
     check_contexts(task, [*contexts.source, *contexts.target])
     own = run_shapes(config, {n: ms for n, (ms, _) in sets.items()})
     shapes = own if shapes is None else own.within(shapes)
+    if config.gnn_backend != "dense":  # their edge lists reach the device: keep them exact
+        shapes = dataclasses.replace(shapes, graph_edges=own.graph_edges)
     arrays = context_arrays(config, sets, shapes)
     algorithm = make_algorithm(config.algo, config.geco_frozen)
     num_rm_states = int(arrays["source"].potentials.shape[1])
