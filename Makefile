@@ -22,9 +22,10 @@ demo: $(STAMP)
 	$(BIN)/rmgeco plot runs/fig3-quick
 	@echo "pictures: runs/fig3-quick/plots/ (curves.png, metrics.png); table: runs/fig3-quick/summary.md"
 
-# Tests keep their XLA compilation cache apart from the user's.
+# Tests keep their XLA compilation cache apart from the user's; loadgroup keeps the Ray tests
+# (xdist_group "ray") on one worker, so they share one local cluster.
 test: $(STAMP)
-	RMGECO_XLA_CACHE=$(CURDIR)/.pytest_cache/xla $(BIN)/pytest -q -n 2
+	RMGECO_XLA_CACHE=$(CURDIR)/.pytest_cache/xla $(BIN)/pytest -q -n 2 --dist loadgroup
 
 lint: $(STAMP)
 	$(BIN)/ruff check rmgeco tests benchmarks examples

@@ -23,6 +23,7 @@ from rmgeco.commands.algo_flag import parse_command, selector
 from rmgeco.experiments.analysis import metric_rows, study_metrics, summary_markdown
 from rmgeco.experiments.claims import claim_rows, claims_markdown
 from rmgeco.experiments.config import ExperimentConfig, sector_label
+from rmgeco.experiments.executors import Executor, ExecutorOptions
 from rmgeco.experiments.learning import LearningStudy, run_learning_study
 from rmgeco.experiments.legacy import study_identity
 from rmgeco.experiments.presets import PRESETS, Study, get_preset
@@ -42,17 +43,19 @@ def context_sets(config: ExperimentConfig) -> dict[str, object]:
 def run_study(
     config: ExperimentConfig, out: Path, resume: bool = False,
     report: Callable[[str], None] = print, log: LogFormat = "csv",
+    executor: Executor | None = None,
 ) -> str:  # fmt: skip
-    """Run (or resume) the study into ``out``; write and return its metrics summary. With
-    ``log="tensorboard"`` every run also writes TensorBoard event files into
-    ``out/tensorboard/<unit>/seed_<i>``."""
+    """Run (or resume) the study into ``out`` with ``executor`` (default: local); write and
+    return its metrics summary. With ``log="tensorboard"`` every run also writes TensorBoard
+    event files into ``out/tensorboard/<unit>/seed_<i>``."""
     if log == "tensorboard":
         check_tensorboard()
     store = ResultsStore.open(out, study_identity(config, out),
                               seeds=list(range(config.train.num_seeds)),
                               context_sets=context_sets(config), resume=resume)  # fmt: skip
     began = time.perf_counter()
-    run_experiment(config, store, report, out / "tensorboard" if log == "tensorboard" else None)
+    events = out / "tensorboard" if log == "tensorboard" else None
+    run_experiment(config, store, report, events, executor)
     per_seed = study_metrics(config, store.read_evals())
     rows = metric_rows(per_seed)
     store.write_metrics(rows)
@@ -81,6 +84,10 @@ class StudyCommand:
     log: LogFormat = "csv"
     """csv (the store), or tensorboard: also TensorBoard event files per run and seed in
     --out/tensorboard (transfer studies; the tensorboard extra)."""
+    run_on: Annotated[ExecutorOptions, tyro.conf.arg(name="")] = dataclasses.field(
+        default_factory=ExecutorOptions
+    )
+    """Where the runs go: --executor local (default) or ray, and Ray's options."""
 
     def with_algo(self, name: str | None) -> StudyCommand:
         """The command with algorithm ``name``'s defaults (None: unchanged)."""
@@ -95,12 +102,17 @@ def _run(command: StudyCommand, default_out: Path) -> int:
     out = command.out or default_out
     study = command.study
     if isinstance(study, LearningStudy):
+        if command.run_on.executor != "local":
+            raise ValueError(f"--executor {command.run_on.executor}: for transfer studies; "
+                             f"{study.name} is a learning study (local only)")  # fmt: skip
         if command.log != "csv":
             raise ValueError(f"--log {command.log}: for transfer studies and rmgeco train; "
                              f"{study.name} is a learning study (csv only)")  # fmt: skip
         print(run_learning_study(study, out, command.resume))
     else:
-        print(run_study(study, out, command.resume, log=command.log))
+        # First: Ray starts before this process's JAX computes anything.
+        executor = command.run_on.make()
+        print(run_study(study, out, command.resume, log=command.log, executor=executor))
     print(f"results in {out}; plot them with `rmgeco plot {out}`")
     return 0
 

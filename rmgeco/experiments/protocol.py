@@ -37,6 +37,7 @@ from rmgeco.agents.train import pad_seeds, run_seeds, seed_keys
 from rmgeco.core.contexts import ContextSet
 from rmgeco.core.task import parse_resolution
 from rmgeco.experiments.config import ExperimentConfig, sector_label
+from rmgeco.experiments.executors import Executor, LocalExecutor, StudyProgress
 from rmgeco.experiments.programs import Programs
 from rmgeco.experiments.store import ResultsStore
 from rmgeco.registry import get_context_space
@@ -153,11 +154,11 @@ def _like(runner: Runner, seeds: int, part: Callable[[Any], Any]) -> Any:
 def run_unit(
     config: ExperimentConfig, store: ResultsStore, unit: Unit, events: Path | None = None,
     shapes: Shapes | None = None, programs: Programs | None = None,
-) -> None:  # fmt: skip
+) -> dict[str, float]:  # fmt: skip
     """Train one unit and save its rows (and a source's weights) to the store; with
     ``events``, also its TensorBoard event files in ``events/<unit>/seed_<i>``; padded to
     ``shapes`` (:func:`study_shapes`) where given, with the compiled ``programs`` of
-    earlier units where they fit."""
+    earlier units where they fit. Returns the seconds saved with it (wall, compile)."""
     began = time.perf_counter()
     contexts = unit_contexts(config, unit)
     if unit.phase == "source":
@@ -173,9 +174,10 @@ def run_unit(
                 lambda leaf: leaf[: config.train.num_seeds], _buffer(results.state)
             )
             blobs["buffer"] = checkpoint.to_bytes(buffer)
+        seconds = _seconds(began, results)
         store.save_unit(unit.name, store_rows(unit, results, False), extra_files=blobs,
-                        seconds=_seconds(began, results))  # fmt: skip
-        return
+                        seconds=seconds)  # fmt: skip
+        return seconds
     runner, train_config = _runner(config, unit, contexts, shapes, programs)
     start = None
     if unit.phase == "transfer":
@@ -190,7 +192,9 @@ def run_unit(
         start = StartFrom(params, buffer)
     results = runner.run(train_config, start=start)
     _events(events, unit, results, swapped=True)
-    store.save_unit(unit.name, store_rows(unit, results, True), seconds=_seconds(began, results))
+    seconds = _seconds(began, results)
+    store.save_unit(unit.name, store_rows(unit, results, True), seconds=seconds)
+    return seconds
 
 
 def _seconds(began: float, results: Results) -> dict[str, float]:
@@ -222,20 +226,17 @@ def _final(results: Results, params_of: Callable[[Any], Any]) -> Any:
 
 def run_experiment(
     config: ExperimentConfig, store: ResultsStore, report: Callable[[str], None] = print,
-    events: Path | None = None, programs: Programs | None = None, share: bool = True,
+    events: Path | None = None, executor: Executor | None = None,
 ) -> None:  # fmt: skip
-    """Every unit not done yet, in order; then the combined evaluation table (``events``:
-    TensorBoard files too, see :func:`run_unit`). Units share compiled programs through
-    ``programs`` (a new :class:`Programs` by default), unless ``share`` is off."""
+    """Every unit not done yet, run by ``executor`` (default: :class:`LocalExecutor`, in
+    this process, units sharing compiled programs), one line reported per finished unit with
+    the ETA; then the combined evaluation table (``events``: TensorBoard files too, see
+    :func:`run_unit`)."""
     units = plan(config)
     todo = [unit for unit in units if not store.is_done(unit.name)]
     if len(todo) < len(units):
         report(f"resuming: {len(units) - len(todo)} of {len(units)} runs already done")
     shapes = study_shapes(config, units)
-    if share and programs is None:
-        programs = Programs()
-    for i, unit in enumerate(todo, 1):
-        report(f"[{i}/{len(todo)}] {unit.name}")
-        run_unit(config, store, unit, events, shapes[unit.sector_size],
-                 programs if share else None)  # fmt: skip
+    executor = LocalExecutor() if executor is None else executor
+    executor.run(config, store, todo, shapes, events, StudyProgress(len(todo), report))
     store.write_evals()

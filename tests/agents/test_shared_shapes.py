@@ -4,6 +4,7 @@ changes no result, and runs that trace the same programs reuse them."""
 from __future__ import annotations
 
 import dataclasses
+import shutil
 
 import jax
 import pytest
@@ -14,8 +15,15 @@ from rmgeco.agents.setup import Shapes, make_setup
 from rmgeco.agents.train import Trainer
 from rmgeco.agents.train_config import TrainConfig
 from rmgeco.experiments.config import ExperimentConfig
+from rmgeco.experiments.executors import LocalExecutor
 from rmgeco.experiments.programs import Programs
-from rmgeco.experiments.protocol import plan, run_experiment, study_shapes, unit_contexts
+from rmgeco.experiments.protocol import (
+    plan,
+    run_experiment,
+    run_unit,
+    study_shapes,
+    unit_contexts,
+)
 from rmgeco.experiments.store import ResultsStore
 from rmgeco.tasks.contexts import get_context_space
 
@@ -60,12 +68,7 @@ def test_the_runs_of_a_study_share_programs_and_give_the_results_of_fresh_ones(
 ) -> None:
     programs = Programs()
     shared = ResultsStore.open(tmp_path / "shared", {"study": 1})
-    alone = ResultsStore.open(tmp_path / "alone", {"study": 1})
-    run_experiment(STUDY, shared, report=lambda _: None, programs=programs)
-    run_experiment(STUDY, alone, report=lambda _: None, share=False)
-    assert (tmp_path / "shared/evals.csv").read_bytes() == (
-        tmp_path / "alone/evals.csv"
-    ).read_bytes()
+    run_experiment(STUDY, shared, lambda _: None, executor=LocalExecutor(programs))
     trainers = [t for ts in programs.trainers.values() for t in ts]
     evaluators = [e for es in programs.evaluators.values() for e in es]
     # 5 runs: scratch, both transfers and the 1-source run train on one context (one
@@ -73,6 +76,14 @@ def test_the_runs_of_a_study_share_programs_and_give_the_results_of_fresh_ones(
     assert len(plan(STUDY)) == 5 and len(trainers) == 2 and len(evaluators) == 2
     assert all(t.traces["chunk"] == 1 for t in trainers)  # each traced once, then reused
     assert sorted(e.traces for e in evaluators) == [1, 1]
+    # Two runs on programs built by others (the 3-source transfer: scratch's trainer, its
+    # source's evaluator), run again on programs of their own: the same rows.
+    alone = ResultsStore.open(tmp_path / "alone", {"study": 1})
+    shutil.copytree(tmp_path / "shared/blobs", tmp_path / "alone/blobs")
+    units = {u.name: u for u in plan(STUDY)}
+    for name in ("source/AS+RS+GECO/1x1/n=1", "transfer/AS+RS+GECO/1x1/n=3"):
+        run_unit(STUDY, alone, units[name], shapes=study_shapes(STUDY, plan(STUDY))["1"])
+        assert alone.read_unit(name) == shared.read_unit(name)
 
 
 def test_a_trainer_is_not_moved_onto_contexts_of_other_shapes() -> None:

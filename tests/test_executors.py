@@ -1,0 +1,201 @@
+"""Executors: the progress lines, the options' checks, and the Ray executor against the local
+one (byte-identical stores, a killed worker retried, a killed driver resumed)."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from rmgeco.commands.experiment_cmd import run_study
+from rmgeco.experiments.executors import ExecutorOptions, StudyProgress, duration
+from rmgeco.experiments.presets import PRESETS
+from rmgeco.experiments.protocol import plan
+from rmgeco.experiments.store import ResultsStore
+
+SMOKE = PRESETS["smoke"]
+# Plain DQN compiles fastest; two source sizes give two transfers waiting on their sources.
+TINY = dataclasses.replace(SMOKE, variants=("plain",))
+TINY_FLAGS = ["--variants", "plain"]
+XLA_FLAGS = "--xla_force_host_platform_device_count=2"
+
+
+def test_progress_reports_each_finished_unit_with_the_eta_of_the_rest() -> None:
+    lines: list[str] = []
+    now = [100.0]
+    progress = StudyProgress(4, lines.append, clock=lambda: now[0])
+    progress.starting("source/plain/whole/n=1")
+    now[0] = 130.0
+    progress.done("source/plain/whole/n=1", 29.6)
+    now[0] = 160.0
+    progress.done("scratch/plain/whole/n=0", 12.0)
+    assert progress.eta() == 60.0  # 60 s for 2 units, 2 to go
+    now[0] = 400.0
+    progress.done("a", 1.0)
+    progress.done("b", 1.0)
+    assert lines == [
+        "[1/4] source/plain/whole/n=1",
+        "[1/4] done source/plain/whole/n=1 in 30 s; 3 to go, ETA 1 min 30 s",
+        "[2/4] done scratch/plain/whole/n=0 in 12 s; 2 to go, ETA 1 min 00 s",
+        "[3/4] done a in 1 s; 1 to go, ETA 1 min 40 s",
+        "[4/4] done b in 1 s; study done",
+    ]
+    assert (duration(59.4), duration(3725), duration(-2)) == ("59 s", "1 h 02 min", "0 s")
+
+
+@pytest.mark.parametrize(
+    ("fields", "message"),
+    [
+        ({"executor": "dask"}, "--executor 'dask': choose local or ray"),
+        ({"ray_address": "auto"}, "--ray-address: for --executor ray"),
+        ({"unit_cpus": 2.0, "unit_retries": 0}, "--unit-cpus, --unit-retries: for --executor"),
+        ({"executor": "ray", "unit_cpus": 0.0}, "--unit-cpus 0.0: must be above 0"),
+        ({"executor": "ray", "unit_gpus": -1.0}, "--unit-gpus -1.0: must be 0 or more"),
+        ({"executor": "ray", "ray_cpus": 0}, "--ray-cpus 0: must be at least 1"),
+        ({"executor": "ray", "unit_retries": -1}, "--unit-retries -1: must be 0 or more"),
+    ],
+)
+def test_bad_executor_options_are_refused_by_name(fields: dict, message: str) -> None:
+    with pytest.raises(ValueError, match="^" + message.replace("(", r"\(")):
+        ExecutorOptions(**fields)
+
+
+def test_workers_get_the_drivers_xla_settings_and_no_preallocation_on_gpus() -> None:
+    from rmgeco.experiments.ray_executor import worker_env
+
+    environ = {"XLA_FLAGS": XLA_FLAGS, "RMGECO_XLA_CACHE": "/c", "HOME": "/root"}
+    assert worker_env(ExecutorOptions("ray"), environ) == {"XLA_FLAGS": XLA_FLAGS,
+                                                           "RMGECO_XLA_CACHE": "/c"}  # fmt: skip
+    gpu = worker_env(ExecutorOptions("ray", unit_gpus=0.5), environ)
+    assert gpu["XLA_PYTHON_CLIENT_PREALLOCATE"] == "false"
+
+
+def test_without_the_extra_the_ray_executor_says_how_to_install_it(monkeypatch) -> None:
+    monkeypatch.setitem(sys.modules, "ray", None)  # import ray -> ImportError
+    with pytest.raises(ValueError, match=r"needs the ray extra: pip install -e '\.\[ray\]'"):
+        ExecutorOptions("ray").make()
+
+
+def test_ray_is_refused_where_it_cannot_serve(capsys: pytest.CaptureFixture) -> None:
+    from rmgeco.cli import main
+
+    assert main(["reproduce", "office-crm", "--executor", "ray"]) == 2
+    assert "--executor ray: for transfer studies; office-crm is a learning study" in (
+        capsys.readouterr().err
+    )
+    pytest.importorskip("ray", reason="the ray extra is not installed")
+    assert main(["reproduce", "smoke", "--executor", "ray", "--ray-address", "ray://h:1",
+                 "--ray-cpus", "2"]) == 2  # fmt: skip
+    assert "--ray-cpus 2: sizes a local cluster; the cluster at ray://h:1 has its own" in (
+        capsys.readouterr().err
+    )
+
+
+def _ray_processes(title: bytes) -> list[int]:
+    """PIDs whose command line starts with ``title`` (Ray names a busy worker
+    ``ray::<function>``)."""
+    pids = []
+    for entry in Path("/proc").iterdir():
+        try:
+            if entry.name.isdigit() and (entry / "cmdline").read_bytes().startswith(title):
+                pids.append(int(entry.name))
+        except OSError:
+            continue
+    return pids
+
+
+@pytest.fixture(scope="module")
+def local_cluster():
+    """A local Ray cluster of 2 CPUs; its workers compile every program anew (no compile
+    cache), so a unit lasts long enough to be killed in the middle."""
+    ray = pytest.importorskip("ray", reason="the ray extra is not installed")
+    env = {"XLA_FLAGS": XLA_FLAGS, "RMGECO_XLA_CACHE": "off"}
+    ray.init(num_cpus=2, include_dashboard=False, runtime_env={"env_vars": env},
+             logging_level="warning")  # fmt: skip
+    yield ray
+    ray.shutdown()
+
+
+@pytest.fixture(scope="module")
+def local_store(tmp_path_factory) -> Path:
+    """The tiny study run by the local executor: the reference."""
+    folder = tmp_path_factory.mktemp("local") / "study"
+    run_study(TINY, folder, report=lambda _: None)
+    return folder
+
+
+def _same(a: Path, b: Path) -> None:
+    for name in ("evals.csv", "metrics.csv"):
+        assert (a / name).read_bytes() == (b / name).read_bytes(), name
+
+
+@pytest.mark.slow
+@pytest.mark.xdist_group("ray")
+def test_ray_gives_the_local_store_even_with_a_worker_killed_in_a_unit(
+    local_cluster, local_store: Path, tmp_path: Path
+) -> None:
+    lines: list[str] = []
+    failed: list[BaseException] = []
+
+    def study() -> None:
+        try:
+            run_study(TINY, tmp_path, report=lines.append, executor=ExecutorOptions("ray").make())
+        except BaseException as error:  # reported by the assertion below
+            failed.append(error)
+
+    thread = threading.Thread(target=study)
+    thread.start()
+    deadline = time.monotonic() + 120
+    while not (busy := _ray_processes(b"ray::run_unit_task")) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert busy, "no Ray worker ran a unit"
+    time.sleep(0.5)  # into the unit: tracing and compiling take seconds without the cache
+    done_before = len(list((tmp_path / "units").glob("*.done")))
+    os.kill(busy[0], signal.SIGKILL)
+    thread.join(timeout=300)
+    assert not thread.is_alive() and not failed, failed
+    assert done_before < len(plan(TINY))  # the kill landed before the study was done
+    _same(local_store, tmp_path)
+    # One line per unit, the retried one too; every unit's seconds in its done marker.
+    units = [u.name for u in plan(TINY)]
+    progress = [line for line in lines if line.startswith("[")]
+    assert sorted(line.split()[2] for line in progress) == sorted(units)
+    assert progress[-1] == f"[{len(units)}/{len(units)}] done {progress[-1].split()[2]} in " + (
+        progress[-1].split(" in ")[1]) and progress[-1].endswith("; study done")  # fmt: skip
+    seconds = ResultsStore.load(tmp_path).unit_seconds()
+    assert set(seconds) == set(units) and all(s["wall"] > 0 for s in seconds.values())
+
+
+@pytest.mark.slow
+@pytest.mark.xdist_group("ray")
+def test_a_killed_ray_driver_resumes_to_the_same_results(local_store: Path, tmp_path: Path) -> None:
+    pytest.importorskip("ray", reason="the ray extra is not installed")
+    env = {**os.environ, "XLA_FLAGS": XLA_FLAGS, "RMGECO_XLA_CACHE": "off"}
+    out = tmp_path / "study"
+    command = [sys.executable, "-m", "rmgeco.cli", "reproduce", "smoke", *TINY_FLAGS,
+               "--executor", "ray", "--ray-cpus", "2", "--out", str(out)]  # fmt: skip
+    process = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.DEVNULL)  # fmt: skip
+    deadline = time.monotonic() + 300
+    while not list((out / "units").glob("*.done")) and time.monotonic() < deadline:
+        assert process.poll() is None, "the study ended before it could be killed"
+        time.sleep(0.1)
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    done = len(list((out / "units").glob("*.done")))
+    assert 1 <= done < len(plan(TINY)) and not (out / "evals.csv").exists()
+    resumed = subprocess.run([*command, "--resume"], env=env, capture_output=True, text=True,
+                             check=True)  # fmt: skip
+    # A worker busy when its driver died may still have saved its unit before Ray ended it.
+    resumed_from = re.search(r"resuming: (\d+) of (\d+) runs already done", resumed.stdout)
+    assert resumed_from is not None, resumed.stdout
+    assert done <= int(resumed_from[1]) < int(resumed_from[2]) == len(plan(TINY))
+    _same(local_store, out)
