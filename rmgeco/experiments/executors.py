@@ -70,10 +70,6 @@ class StudyProgress:
         self.report(f"[{self.finished}/{self.total}] done {unit} in {duration(wall)}; {rest}")
 
 
-RunUnit = Callable[..., dict[str, float]]
-""":func:`rmgeco.experiments.protocol.run_unit`: runs and saves one unit, returns its seconds."""
-
-
 class Executor(Protocol):
     """Runs a study's units (transfers after their sources) and reports each when done."""
 
@@ -95,7 +91,7 @@ class LocalExecutor:
         self, config: ExperimentConfig, store: ResultsStore, units: Sequence[Unit],
         shapes: dict[str, Shapes], events: Path | None, progress: StudyProgress,
     ) -> None:  # fmt: skip
-        from rmgeco.experiments.protocol import run_unit
+        from rmgeco.experiments.protocol import run_unit  # protocol imports this module
 
         if self.share and self.programs is None:
             self.programs = Programs()
