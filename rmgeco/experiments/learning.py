@@ -35,6 +35,7 @@ from rmgeco.agents.train_config import TrainConfig
 from rmgeco.core.contexts import ContextSet
 from rmgeco.core.task import parse_resolution
 from rmgeco.experiments.config import sector_label
+from rmgeco.experiments.executors import StudyProgress
 from rmgeco.experiments.protocol import Unit, store_rows
 from rmgeco.experiments.store import ResultsStore
 from rmgeco.registry import get_context_space
@@ -196,12 +197,15 @@ def run_learning_study(
     todo = [unit for unit in units if not store.is_done(unit.name)]
     if len(todo) < len(units):
         report(f"resuming: {len(units) - len(todo)} of {len(units)} runs already done")
-    for i, unit in enumerate(todo, 1):
-        report(f"[{i}/{len(todo)}] {unit.name}")
+    progress = StudyProgress(len(todo), report)
+    for unit in todo:
+        progress.starting(unit.name)
+        started = time.perf_counter()
         config = study.train_config(unit.variant)
         setup, arrays, eval_sets = make_setup(config, contexts, ("source",))
         results = Runner(setup, arrays, eval_sets).run(config)
         store.save_unit(unit.name, store_rows(unit, results, False))
+        progress.done(unit.name, time.perf_counter() - started)
     store.write_evals()
     rows = percentile_rows(score_curves(store.read_evals(), rates), study.threshold)
     store.write_metrics(rows)
