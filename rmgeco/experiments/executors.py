@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import TYPE_CHECKING, Literal, Protocol
 
@@ -126,10 +126,8 @@ class ExecutorOptions:
         if self.executor not in ("local", "ray"):
             raise ValueError(f"--executor {self.executor!r}: choose local or ray")
         if self.executor == "local":
-            ray_only = {"ray_address": None, "ray_cpus": None, "unit_cpus": 1.0,
-                        "unit_gpus": 0.0, "unit_retries": 3}  # fmt: skip
-            given = [f"--{k.replace('_', '-')}" for k, v in ray_only.items()
-                     if getattr(self, k) != v]  # fmt: skip
+            given = [f"--{f.name.replace('_', '-')}" for f in fields(self)
+                     if f.name != "executor" and getattr(self, f.name) != f.default]  # fmt: skip
             if given:
                 raise ValueError(f"{', '.join(given)}: for --executor ray (the executor is local)")
         if self.ray_cpus is not None and self.ray_cpus < 1:

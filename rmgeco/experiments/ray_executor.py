@@ -41,8 +41,8 @@ from rmgeco.experiments.programs import Programs
 from rmgeco.experiments.protocol import Unit, run_unit
 from rmgeco.experiments.store import ResultsStore
 
-_WORKER_PROGRAMS: list[Programs] = []
-"""In a worker process: the programs its units built (one :class:`Programs`, made lazily)."""
+_WORKER_PROGRAMS = Programs()
+"""In a worker process: the programs its units built, reused by its next units."""
 
 
 def _ray() -> Any:
@@ -78,10 +78,8 @@ def run_unit_task(
         return store.unit_seconds().get(unit.name, {"wall": 0.0})
     # Progress bars of many workers would garble the driver's terminal; it prints lines.
     quiet = dataclasses.replace(config, train=dataclasses.replace(config.train, progress=False))
-    if not _WORKER_PROGRAMS:
-        _WORKER_PROGRAMS.append(Programs())
     return run_unit(quiet, store, unit, Path(events) if events else None, shapes,
-                    _WORKER_PROGRAMS[0])  # fmt: skip
+                    _WORKER_PROGRAMS)  # fmt: skip
 
 
 @dataclasses.dataclass
