@@ -31,6 +31,7 @@ lint: $(STAMP)
 	$(BIN)/ruff check rmgeco tests benchmarks examples
 	$(BIN)/ruff format --check rmgeco tests benchmarks examples
 	$(BIN)/mypy rmgeco
+	$(BIN)/lint-imports
 
 bench: $(STAMP)
 	$(BIN)/rmgeco bench env

@@ -15,10 +15,10 @@ import argparse
 import sys
 from pathlib import Path
 
-from rmgeco.experiments.config import ExperimentConfig
-from rmgeco.experiments.protocol import plan
 from rmgeco.experiments.schedule import makespan
 from rmgeco.experiments.store import ResultsStore
+from rmgeco.experiments.study_config import ExperimentConfig
+from rmgeco.experiments.units import plan
 
 
 def table(folder: Path, slots: list[int]) -> str:

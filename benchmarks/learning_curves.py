@@ -4,10 +4,10 @@ Grid Navigation on the 4x4 map, ``obstacles`` contexts (seed 0), 1x1 sectors, on
 10 source contexts; greedy evaluation on the source contexts every 5,000 steps (10 episodes
 per context). The variants change one thing at a time, as the issue's search did:
 
-- ``paper``: :data:`~rmgeco.agents.config.PAPER`, plain DQN (raw -1 / +100 rewards);
+- ``paper``: :data:`~rmgeco.algorithms.dqn.PAPER`, plain DQN (raw -1 / +100 rewards);
 - ``paper+scale``: PAPER with ``reward_scale=0.01``;
 - ``paper+scale+bootstrap``: also ``bootstrap_on_truncation=True``;
-- ``default``: :data:`~rmgeco.agents.config.DEFAULT`, plain DQN;
+- ``default``: :data:`~rmgeco.algorithms.dqn.DEFAULT`, plain DQN;
 - ``paper AS+RS`` and ``default AS+RS``: the preset with the abstract state and the shaped
   RM reward (whose scale is ``rm_reward_scale``, 1: RM rewards are of order 1 already).
 
@@ -36,13 +36,13 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from rmgeco.agents.config import DEFAULT, PAPER, DQNConfig
-from rmgeco.agents.episodes import new_episode, rm_transition, task_reward_of
-from rmgeco.agents.evaluate import horizon
-from rmgeco.agents.runner import train
-from rmgeco.agents.setup import make_setup
-from rmgeco.agents.train_config import TrainConfig
-from rmgeco.tasks.contexts import ContextSet, get_context_space
+from rmgeco.algorithms.dqn import DEFAULT, PAPER, DQNConfig
+from rmgeco.envs.taxi.spaces import ContextSet, get_context_space
+from rmgeco.training.episodes import new_episode, rm_transition, task_reward_of
+from rmgeco.training.evaluate import horizon
+from rmgeco.training.runner import train
+from rmgeco.training.setup import make_setup
+from rmgeco.training.train_config import TrainConfig
 
 EVAL_INTERVAL = 5_000
 EVAL_EPISODES = 10
@@ -73,7 +73,7 @@ def slug(name: str) -> str:
 
 
 def make_contexts(count: int) -> ContextSet:
-    return get_context_space("obstacles").sample("gn", count, 1, seed=0, sector_size=1)
+    return get_context_space("obstacles").sample("gn", count, 1, seed=0, resolution=1)
 
 
 def curve(eval_rows: list[dict[str, Any]]) -> list[dict[str, float]]:

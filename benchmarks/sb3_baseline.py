@@ -2,7 +2,7 @@
 
 The same task as ``rmgeco bench train``: Grid Navigation on the 4x4 map, 10 source contexts
 of the ``obstacles`` context space (seed 0), 1x1 sectors (18-state reward machines),
-AS + RS + GECO, the ``paper`` DQN hyperparameters (:data:`rmgeco.agents.config.PAPER`).
+AS + RS + GECO, the ``paper`` DQN hyperparameters (:data:`rmgeco.algorithms.dqn.PAPER`).
 It is run the way the paper's code ran it, so that its cost profile is the original's:
 
 - one ``gymnasium.Env`` (:class:`RMContextEnv`), stepped one transition at a time: at every
@@ -42,12 +42,12 @@ import jax.numpy as jnp
 import numpy as np
 from gymnasium import spaces
 
-from rmgeco.agents.config import PAPER
-from rmgeco.agents.episodes import new_episode, rm_transition
-from rmgeco.agents.setup import make_setup
-from rmgeco.agents.train_config import TrainConfig
-from rmgeco.env.bridge import observation_space
-from rmgeco.tasks.contexts import get_context_space
+from rmgeco.algorithms.dqn import PAPER
+from rmgeco.envs.taxi.bridge import observation_space
+from rmgeco.envs.taxi.spaces import get_context_space
+from rmgeco.training.episodes import new_episode, rm_transition
+from rmgeco.training.setup import make_setup
+from rmgeco.training.train_config import TrainConfig
 
 try:
     import stable_baselines3
@@ -102,7 +102,7 @@ class RMContextEnv(gym.Env):
         space: str = "obstacles", setting: str = "gn",
     ) -> None:  # fmt: skip
         contexts = get_context_space(space).sample(
-            setting, num_source, 1, seed=context_seed, sector_size=sector_size
+            setting, num_source, 1, seed=context_seed, resolution=sector_size
         )
         self.config = paper_config()
         setup, arrays, _ = make_setup(self.config, contexts, eval_sets=())
@@ -194,7 +194,7 @@ class RMContextEnv(gym.Env):
 
 def make_env(num_source: int = 10, context_seed: int = 0, sector_size: int = 1) -> RMContextEnv:
     """The benchmark's env (the paper's task by default)."""
-    return RMContextEnv(num_source=num_source, context_seed=context_seed, sector_size=sector_size)
+    return RMContextEnv(num_source=num_source, context_seed=context_seed, resolution=sector_size)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -2,12 +2,12 @@
 
 __version__ = "0.1.0"
 
-from rmgeco.env.gym_env import MultiTaxiGymEnv, register_envs
-from rmgeco.env.multi_taxi import MultiTaxi, make_env
-from rmgeco.env.options import TaxiOptions
-from rmgeco.env.parallel_env import multi_taxi_parallel_env
-from rmgeco.env.vector_env import MultiTaxiVectorEnv
 from rmgeco.envs.office.gym_env import register_office_env
+from rmgeco.envs.taxi.gym_env import MultiTaxiGymEnv, register_envs
+from rmgeco.envs.taxi.multi_taxi import MultiTaxi, make_env
+from rmgeco.envs.taxi.options import TaxiOptions
+from rmgeco.envs.taxi.parallel_env import multi_taxi_parallel_env
+from rmgeco.envs.taxi.vector_env import MultiTaxiVectorEnv
 
 register_envs()
 register_office_env()

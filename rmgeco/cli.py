@@ -19,7 +19,7 @@ COMMANDS = {
     "latent": "pictures of a trained agent's latent space: `rmgeco latent runs/train`",
     "bench": "throughput benchmarks: `rmgeco bench env|train [--json]`",
     "demo": "a scripted episode on the paper's 4x4 map, printed with its return",
-    "rm": "reward machines: `rmgeco rm show --setting gn --sector-size 2 [--out rm.png]`",
+    "rm": "reward machines: `rmgeco rm show --setting gn --resolution 2 [--out rm.png]`",
     "contexts": "context sets: `rmgeco contexts sample --space obstacles --out contexts.json`",
 }
 
@@ -31,7 +31,7 @@ def _usage() -> str:
 
 
 def _play(args: list[str]) -> int:
-    from rmgeco.play import PlayConfig, play, terminal_keys
+    from rmgeco.commands.play import PlayConfig, play, terminal_keys
 
     config = tyro.cli(
         PlayConfig,
@@ -140,12 +140,13 @@ def _rm(args: list[str]) -> int:
         print("usage: rmgeco rm show [options]; `rmgeco rm show --help`", file=sys.stderr)
         return 2
     from rmgeco.commands.rm_show import RMShowConfig, show
+    from rmgeco.core.registry import listing
 
     config = tyro.cli(
         RMShowConfig,
         args=args[1:],
         prog="rmgeco rm show",
-        description="Print a task's reward machine and draw it.",
+        description=f"Print a task's reward machine and draw it. {listing()}",
     )
     print(show(config))
     return 0
@@ -159,19 +160,20 @@ def _contexts(args: list[str]) -> int:
         )
         return 2
     from rmgeco.commands.contexts_sample import ContextsSampleConfig, sample
+    from rmgeco.core.registry import listing
 
     config = tyro.cli(
         ContextsSampleConfig,
         args=args[1:],
         prog="rmgeco contexts sample",
-        description="Draw source and target contexts and save them as JSON.",
+        description=f"Draw source and target contexts and save them as JSON. {listing()}",
     )
     print(sample(config)[1])
     return 0
 
 
 def _demo(args: list[str]) -> int:
-    from rmgeco.demo import scripted_episode
+    from rmgeco.commands.demo import scripted_episode
 
     seed = int(args[0]) if args else 0
     scripted_episode(seed)

@@ -7,7 +7,10 @@ import numpy as np
 import pytest
 
 from rmgeco.experiments import metrics as m
-from rmgeco.experiments.claims import claim_rows, claims_markdown, difference_ci, word
+from rmgeco.experiments.claims import Scope, claim_rows, claims_markdown, difference_ci, word
+
+PAPER = Scope(("whole", "2x2", "1x1"), {"whole": 3, "2x2": 6, "1x1": 18})
+"""fig3's resolutions and Grid Navigation's machine sizes on the 4x4 map."""
 
 
 @pytest.mark.parametrize(
@@ -51,7 +54,7 @@ def test_claim_rows_compare_each_geco_variant_with_its_baseline_where_the_scope_
                                "source_time_to_threshold": _tt([30.0] * 5)},
         ("whole", "GECO", 1): {"jumpstart": low},  # no plain baseline in the study: no row
     }  # fmt: skip
-    rows = claim_rows(per_seed)
+    rows = claim_rows(per_seed, PAPER)
     found = {(r["claim"], r["metric"]): r for r in rows}
     assert set(found) == {("C3", "source_final"), ("C3", "jumpstart"),
                           ("C3", "time_to_threshold"), ("C4", "source_time_to_threshold")}  # fmt: skip
@@ -80,7 +83,9 @@ def test_the_readout_and_fig6_claims_pick_their_own_baselines() -> None:
         ("2x2", "GECO", 5): {"jumpstart": np.full(4, 0.6)},
         ("2x2", "plain", 5): {"jumpstart": np.full(4, 0.5)},
     }
-    rows = {(r["claim"], r["variant"], r["baseline"]): r["word"] for r in claim_rows(per_seed)}
+    rows = {
+        (r["claim"], r["variant"], r["baseline"]): r["word"] for r in claim_rows(per_seed, PAPER)
+    }
     assert rows == {("C5", "AS+RS+GECO@current", "AS+RS+GECO@mean"): "holds",
                     ("F6", "GECO", "plain"): "holds"}  # fmt: skip
 
@@ -92,6 +97,21 @@ def test_claims_leave_variants_with_their_own_gnn_out() -> None:
         ("1x1", "AS+RS+GECO@both", 10): {"jumpstart": high},
         ("1x1", "AS+RS", 10): {"jumpstart": low},
     }
-    assert claim_rows(per_seed) == []
+    assert claim_rows(per_seed, PAPER) == []
     per_seed[("1x1", "AS+RS+GECO", 10)] = {"jumpstart": high}
-    assert [(r["claim"], r["variant"]) for r in claim_rows(per_seed)] == [("C3", "AS+RS+GECO")]
+    assert [(r["claim"], r["variant"]) for r in claim_rows(per_seed, PAPER)] == [
+        ("C3", "AS+RS+GECO")
+    ]
+
+
+def test_statements_name_the_study_s_own_machines_and_its_finest_resolution() -> None:
+    high, low = np.full(8, 0.9), np.full(8, 0.1)
+    per_seed = {("1x1", "AS+RS+GECO", 4): {"jumpstart": high},
+                ("1x1", "AS+RS", 4): {"jumpstart": low}}  # fmt: skip
+    office = Scope(("1x1",), {"1x1": 5})
+    rows = claim_rows(per_seed, office)
+    assert [r["statement"] for r in rows] == [
+        "several sources, 5-state RM: GECO transfers better (JS)"
+    ]
+    coarse = Scope(("1x1", "2x2"), {"1x1": 18, "2x2": 6})  # 2x2 is the finest here: no C3 at 1x1
+    assert claim_rows(per_seed, coarse) == []

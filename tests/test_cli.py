@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from rmgeco.cli import main
-from rmgeco.demo import scripted_episode
-from rmgeco.env import make_env
-from rmgeco.env.navigation import move_table, shortest_path
-from rmgeco.play import KEY_ACTIONS, PlayConfig, action_for, play
+from rmgeco.commands.demo import scripted_episode
+from rmgeco.commands.play import KEY_ACTIONS, PlayConfig, action_for, play
+from rmgeco.envs.taxi import make_env
+from rmgeco.envs.taxi.navigation import move_table, shortest_path
 
 SOUTH, NORTH, EAST, WEST = range(4)
 

@@ -3,24 +3,24 @@
 from __future__ import annotations
 
 from rmgeco.cli import main
-from rmgeco.tasks.contexts import ContextSet
+from rmgeco.core.context_sets import load_context_set
 
 
 def test_rm_show_prints_the_grid_navigation_machine(capsys, tmp_path):
     picture = tmp_path / "rm.png"
     args = ["rm", "show", "--setting", "gn", "--context-space", "obstacles", "--seed", "0"]
-    assert main([*args, "--sector-size", "2", "--index", "1", "--out", str(picture)]) == 0
+    assert main([*args, "--resolution", "2", "--index", "1", "--out", str(picture)]) == 0
     out = capsys.readouterr().out
     assert out.startswith("6 states")  # 4 sectors, on_passenger, picked_up
     assert "on_passenger -> picked_up  [picked_up]  reward 1  shaped +0.000" in out
     assert picture.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert main([*args, "--sector-size", "whole"]) == 0
+    assert main([*args, "--resolution", "whole"]) == 0
     assert capsys.readouterr().out.startswith("3 states")
 
 
-def test_rm_show_rejects_a_bad_sector_size(capsys):
-    assert main(["rm", "show", "--sector-size", "x"]) == 2
-    assert "sector size 'x'" in capsys.readouterr().err
+def test_rm_show_rejects_a_bad_resolution(capsys):
+    assert main(["rm", "show", "--resolution", "x"]) == 2
+    assert "resolution 'x'" in capsys.readouterr().err
 
 
 def test_contexts_sample_writes_a_set_that_loads_back(capsys, tmp_path):
@@ -28,7 +28,7 @@ def test_contexts_sample_writes_a_set_that_loads_back(capsys, tmp_path):
     args = ["contexts", "sample", "--space", "fixed-entities", "--num-source", "3"]
     assert main([*args, "--seed", "4", "--out", str(out)]) == 0
     assert "3 source and 1 target contexts" in capsys.readouterr().out
-    loaded = ContextSet.load(out)
+    loaded = load_context_set(out)
     assert len(loaded.source) == 3 and len(loaded.target) == 1
     described = [c.description for c in (*loaded.source, *loaded.target)]
     assert len({str(d) for d in described}) == 4  # all distinct, target disjoint
@@ -42,7 +42,7 @@ def test_contexts_sample_refuses_an_impossible_request(capsys, tmp_path):
 
 
 def test_rm_show_prints_an_office_task_with_its_failure_terminal_and_optimum(capsys):
-    assert main(["rm", "show", "--env", "office", "--task", "t3"]) == 0
+    assert main(["rm", "show", "--env", "office", "--task-option", "task=t3"]) == 0
     out = capsys.readouterr().out
     assert out.startswith("6 states, 13 edges; initial u0; terminal u4, fail")
     assert "u3 -> u4  [g & !n]  reward 1" in out and "u0 -> fail  [n]  reward 0" in out
@@ -56,5 +56,5 @@ def test_rm_show_names_bad_environments_and_tasks(capsys):
     assert "unknown environment 'gridworld'; allowed: taxi, office" in capsys.readouterr().err
     assert main(["rm", "show", "--env", "office", "--setting", "gn"]) == 2
     assert "office has no task 'gn'; allowed: office" in capsys.readouterr().err
-    assert main(["rm", "show", "--task", "t1"]) == 2  # a Multi-Taxi setting has no 'task'
+    assert main(["rm", "show", "--task-option", "task=t1"]) == 2  # a Multi-Taxi setting has none
     assert "gn: unknown option(s) 'task'" in capsys.readouterr().err

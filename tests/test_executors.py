@@ -16,10 +16,12 @@ from pathlib import Path
 import pytest
 
 from rmgeco.commands.experiment_cmd import run_study
-from rmgeco.experiments.executors import ExecutorOptions, StudyProgress, duration
+from rmgeco.experiments.executor_options import ExecutorOptions
+from rmgeco.experiments.executors import StudyProgress, duration
 from rmgeco.experiments.presets import PRESETS
-from rmgeco.experiments.protocol import plan
+from rmgeco.experiments.protocol import make_executor
 from rmgeco.experiments.store import ResultsStore
+from rmgeco.experiments.units import plan
 
 SMOKE = PRESETS["smoke"]
 # Plain DQN compiles fastest; two source sizes give two transfers waiting on their sources.
@@ -81,7 +83,7 @@ def test_workers_get_the_drivers_xla_settings_and_no_preallocation_on_gpus() -> 
 def test_without_the_extra_the_ray_executor_says_how_to_install_it(monkeypatch) -> None:
     monkeypatch.setitem(sys.modules, "ray", None)  # import ray -> ImportError
     with pytest.raises(ValueError, match=r"needs the ray extra: pip install -e '\.\[ray\]'"):
-        ExecutorOptions("ray").make()
+        make_executor(ExecutorOptions("ray"))
 
 
 def test_ray_is_refused_where_it_cannot_serve(capsys: pytest.CaptureFixture) -> None:
@@ -147,7 +149,9 @@ def test_ray_gives_the_local_store_even_with_a_worker_killed_in_a_unit(
 
     def study() -> None:
         try:
-            run_study(TINY, tmp_path, report=lines.append, executor=ExecutorOptions("ray").make())
+            run_study(
+                TINY, tmp_path, report=lines.append, executor=make_executor(ExecutorOptions("ray"))
+            )
         except BaseException as error:  # reported by the assertion below
             failed.append(error)
 

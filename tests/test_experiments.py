@@ -15,16 +15,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rmgeco.agents.config import PQNConfig
-from rmgeco.agents.tensorboard import read_scalars
-from rmgeco.agents.train_config import TrainConfig
+from rmgeco.algorithms.pqn import PQNConfig
 from rmgeco.cli import main
-from rmgeco.experiments.config import ExperimentConfig
 from rmgeco.experiments.presets import FIG7_ABLATION, PRESETS, get_preset, quick
-from rmgeco.experiments.protocol import plan
 from rmgeco.experiments.store import ResultsStore, StoreError
+from rmgeco.experiments.study_config import ExperimentConfig
+from rmgeco.experiments.units import plan
 from rmgeco.latent.points import q_points
 from rmgeco.latent.trained import load_trained
+from rmgeco.training.tensorboard import read_scalars
+from rmgeco.training.train_config import TrainConfig
 from tests.test_latent import mean_lengths
 
 SMOKE = PRESETS["smoke"]
@@ -50,7 +50,9 @@ def test_config_errors_name_the_bad_value() -> None:
         ExperimentConfig(variants=("AS+RS@mean",))
     with pytest.raises(ValueError, match="target_steps=1000 must be a multiple"):
         ExperimentConfig(target_steps=1000, train=TrainConfig(eval_interval=300, total_steps=900))
-    with pytest.raises(ValueError, match="CRM is for dqn and qlearning"):
+    with pytest.raises(
+        ValueError, match="CRM needs an off-policy learner of counterfactual experience: pqn"
+    ):
         ExperimentConfig(variants=("AS+CRM",), train=TrainConfig(algo=PQNConfig()))
     with pytest.raises(ValueError, match="unknown context space 'walls'"):
         ExperimentConfig(context_space="walls")
@@ -60,7 +62,7 @@ def test_config_errors_name_the_bad_value() -> None:
 
 def test_presets_match_the_paper_figures() -> None:
     fig3 = PRESETS["fig3"]
-    assert (fig3.sector_sizes, fig3.source_sizes, fig3.train.num_seeds) == (
+    assert (fig3.resolution_names, fig3.source_sizes, fig3.train.num_seeds) == (
         ("whole", "2", "1"),
         (1, 5, 10),
         15,
@@ -68,12 +70,12 @@ def test_presets_match_the_paper_figures() -> None:
     assert fig3.all_variants() == ("AS+RS", "AS+RS+GECO")
     fig6 = PRESETS["fig6"]
     assert (fig6.context_space, fig6.train.num_seeds) == ("changing-entities", 5)
-    assert (fig6.sector_sizes, fig6.source_sizes) == (("whole", "2", "1"), (1, 2, 5, 10))
+    assert (fig6.resolution_names, fig6.source_sizes) == (("whole", "2", "1"), (1, 2, 5, 10))
     assert fig6.all_variants() == ("plain", "GECO")
     assert PRESETS["fig8"].all_variants() == ("AS+RS+GECO", "AS+RS+GECO@mean")
     ablation = PRESETS["fig7-ablation"]
     assert ablation.all_variants() == FIG7_ABLATION  # written canonical
-    assert (ablation.context_space, ablation.sector_sizes, ablation.source_sizes) == (
+    assert (ablation.context_space, ablation.resolution_names, ablation.source_sizes) == (
         "fixed-entities", ("1",), (10,))  # fmt: skip
     layers = {v: ablation.train_config(v, "source") for v in FIG7_ABLATION}
     assert layers["AS+RS+GECO,layer=gine"].gnn_layer == "gine"
@@ -82,7 +84,7 @@ def test_presets_match_the_paper_figures() -> None:
     assert fig3.train.is_eval_step(250) and not fig3.train.is_eval_step(5_250)
     small = quick(fig3)
     assert small.train.num_seeds == 4 and small.source_sizes == (1, 10)
-    assert small.sector_sizes == ("whole", "1") and small.train.total_steps <= 20_000
+    assert small.resolution_names == ("whole", "1") and small.train.total_steps <= 20_000
     transfer = dataclasses.replace(fig3, restart_epsilon=False).train_config("AS+RS", "transfer")
     assert transfer.algo.epsilon_start == transfer.algo.epsilon_end
 
@@ -181,11 +183,11 @@ def test_a_killed_study_resumes_to_the_same_results(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize("name", ["settings-ap", "settings-pd", "settings-pdfc"])
 def test_the_other_settings_presets_set_up(name: str) -> None:
-    from rmgeco.agents.setup import make_setup
-    from rmgeco.experiments.protocol import context_set
+    from rmgeco.experiments.units import context_set
+    from rmgeco.training.setup import make_setup
 
     config = PRESETS[name]
-    contexts = context_set(config, config.sector_sizes[0], config.source_sizes[0])
+    contexts = context_set(config, config.resolution_names[0], config.source_sizes[0])
     assert contexts.setting == name.split("-")[1] and len(contexts.source) == 5
     _, source, sets = make_setup(config.train_config("AS+RS+GECO", "source"), contexts)
     assert source.graphs is not None and set(sets) == {"source", "target"}

@@ -8,9 +8,11 @@ from pathlib import Path
 
 import pytest
 
-from rmgeco.agents.config import DQNConfig, PQNConfig, QLearningConfig
-from rmgeco.agents.train_config import TrainConfig
+from rmgeco.algorithms.dqn import DQNConfig
+from rmgeco.algorithms.pqn import PQNConfig
+from rmgeco.algorithms.qlearning import QLearningConfig
 from rmgeco.cli import main
+from rmgeco.training.train_config import TrainConfig
 
 TINY = ["--num-source", "1", "--num-target", "0", "--num-seeds", "1", "--eval-interval", "500",
         "--total-steps", "500", "--eval-episodes", "1", "--no-progress"]  # fmt: skip

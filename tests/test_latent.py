@@ -12,18 +12,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rmgeco.agents.config import QLearningConfig
-from rmgeco.agents.dqn import Params
-from rmgeco.agents.setup import make_setup
-from rmgeco.agents.train_config import TrainConfig
+from rmgeco.algorithms.inputs import Params
+from rmgeco.algorithms.qlearning import QLearningConfig
 from rmgeco.cli import main
+from rmgeco.core.registry import get_context_space
 from rmgeco.latent.points import Points, gnn_points, q_points
 from rmgeco.latent.projection import pca, project
 from rmgeco.latent.trained import TrainedRun, load_trained
-from rmgeco.registry import get_context_space
+from rmgeco.training.setup import make_setup
+from rmgeco.training.train_config import TrainConfig
 
 TINY = ["train", "--num-source", "2", "--num-target", "1", "--num-seeds", "2",
-        "--sector-size", "2", "--total-steps", "1000", "--eval-interval", "500",
+        "--resolution", "2", "--total-steps", "1000", "--eval-interval", "500",
         "--eval-episodes", "3", "--no-progress"]  # fmt: skip
 
 

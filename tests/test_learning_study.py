@@ -10,10 +10,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from rmgeco.agents.config import QLearningConfig
-from rmgeco.agents.episodes import new_episode, start_episodes
-from rmgeco.agents.setup import make_setup
-from rmgeco.agents.train_config import TrainConfig
+from rmgeco.algorithms.qlearning import QLearningConfig
 from rmgeco.cli import main
 from rmgeco.experiments.learning import (
     LearningStudy,
@@ -29,6 +26,9 @@ from rmgeco.experiments.learning_plot import (
 )
 from rmgeco.experiments.presets import get_preset
 from rmgeco.experiments.store import ResultsStore
+from rmgeco.training.episodes import new_episode, start_episodes
+from rmgeco.training.setup import make_setup
+from rmgeco.training.train_config import TrainConfig
 
 
 def _row(variant: str, seed: int, step: int, context: int, ret: float, length: int) -> dict:

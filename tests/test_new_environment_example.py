@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from rmgeco import registry
+from rmgeco.core import registry
 
 EXAMPLE = Path(__file__).parents[1] / "docs" / "examples" / "new_environment.py"
 

@@ -92,11 +92,11 @@ def test_curves_colour_by_sector_and_geco_solid(tmp_path: Path) -> None:
         assert len(left.collections) == 6  # one band per curve
         assert left.get_xlabel() == "environment steps" and left.get_ylabel() == "average return"
     lines = {line.get_label(): line for line in axes[0].lines}
-    for sector in ("sector whole", "sector 2x2", "sector 1x1"):
+    for sector in ("resolution whole", "resolution 2x2", "resolution 1x1"):
         solid, dotted = lines[f"AS+RS+GECO, {sector}"], lines[f"AS+RS, {sector}"]
         assert solid.get_linestyle() == "-" and dotted.get_linestyle() == ":"
         assert same_color(solid.get_color(), dotted.get_color())
-    colours = [lines[f"AS+RS, sector {s}"].get_color() for s in ("whole", "2x2", "1x1")]
+    colours = [lines[f"AS+RS, resolution {s}"].get_color() for s in ("whole", "2x2", "1x1")]
     assert not any(same_color(a, b) for i, a in enumerate(colours) for b in colours[i + 1 :])
     assert "1 source context:" in axes[0].get_title() and "5 source contexts" in axes[2].get_title()
     scratch = [line for line in axes[1].lines if str(line.get_label()).startswith("scratch")]
@@ -114,15 +114,15 @@ def test_curves_colour_by_source_size_when_one_sector(tmp_path: Path) -> None:
     assert lines["GECO, n = 5"].get_linestyle() == "-"
     assert lines["plain, n = 5"].get_linestyle() == ":"
     assert not same_color(lines["GECO, n = 1"].get_color(), lines["GECO, n = 2"].get_color())
-    assert same_color(lines["scratch: GECO, sector 2x2"].get_color(), "grey")
+    assert same_color(lines["scratch: GECO, resolution 2x2"].get_color(), "grey")
 
 
-def test_state_counts_name_sector_sizes(tmp_path: Path) -> None:
+def test_state_counts_name_resolutions(tmp_path: Path) -> None:
     rows = build(tmp_path / "s", *FIG3).read_evals()
     counts = {"whole": 3, "2x2": 6, "1x1": 18}
     enc = encoding([{**r, "rm_states": counts[str(r["sector_size"])]} for r in rows])
     assert list(enc.labels.values()) == [
-        "whole map (3 states)", "2x2 sectors (6 states)", "1x1 sectors (18 states)"
+        "whole (3-state RM)", "2x2 (6-state RM)", "1x1 (18-state RM)"
     ]  # fmt: skip
 
 
@@ -168,7 +168,7 @@ def test_colour_by_source_size_with_several_sectors(tmp_path: Path) -> None:
     enc = encoding(rows, colour_by="source_size")
     assert enc.rows == ["whole", "2x2"] and list(enc.colours) == [1, 5]
     axes = curves_figure(rows, colour_by="source_size").get_axes()
-    assert len(axes) == 4 and "sector 2x2" in axes[2].get_title()
+    assert len(axes) == 4 and "resolution 2x2" in axes[2].get_title()
     assert len(axes[3].lines) == 4 + 2
     with pytest.raises(ValueError, match="colour_by"):
         encoding(rows, colour_by="seed")
@@ -183,7 +183,7 @@ def test_an_ablation_colours_its_variants(tmp_path: Path) -> None:
     enc = encoding(rows)
     assert enc.colour_axis == "variant" and enc.rows == [(10, "1x1")]
     left, right = curves_figure(rows).get_axes()
-    assert "sector 1x1, 10 source contexts" in left.get_title()
+    assert "resolution 1x1, 10 source contexts" in left.get_title()
     lines = {line.get_label(): line for line in left.lines}
     assert set(lines) == set(grid[0])
     colours = [lines[v].get_color() for v in grid[0]]
@@ -204,7 +204,10 @@ def test_per_context_curves_one_figure_per_variant(tmp_path: Path) -> None:
     axes = figures["AS+RS"].get_axes()
     assert len(axes) == 2 * 2 * 2  # (whole, 1x1) x (1, 5) cells, source and target panels
     left, right = axes[0], axes[1]
-    assert left.get_title() == "sector whole, 1 source context: source training, per source context"
+    assert (
+        left.get_title()
+        == "resolution whole, 1 source context: source training, per source context"
+    )
     labels = [line.get_label() for line in left.get_lines()]
     assert labels == ["context 0", "context 1", "mean"]
     # Each context's line is its mean over seeds; the black one their mean.

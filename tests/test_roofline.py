@@ -6,12 +6,12 @@ import jax
 import jax.numpy as jnp
 import pytest
 
-from rmgeco.agents.config import PAPER
-from rmgeco.agents.setup import encode_bank, make_setup
-from rmgeco.agents.train_config import TrainConfig
+from rmgeco.algorithms.dqn import PAPER
 from rmgeco.bench.roofline import compiled_flops, matmul_peak_gflops, step_flops
 from rmgeco.bench.train_bench import TrainBenchConfig, format_table, run_train_bench
-from rmgeco.tasks.contexts import get_context_space
+from rmgeco.envs.taxi.spaces import get_context_space
+from rmgeco.training.setup import encode_bank, make_setup
+from rmgeco.training.train_config import TrainConfig
 
 
 def test_compiled_flops_counts_a_matmul_exactly():
@@ -21,7 +21,7 @@ def test_compiled_flops_counts_a_matmul_exactly():
 
 @pytest.fixture(scope="module")
 def contexts():
-    return get_context_space("obstacles").sample("gn", 2, 1, seed=0, sector_size=1)
+    return get_context_space("obstacles").sample("gn", 2, 1, seed=0, resolution=1)
 
 
 def _setup(contexts, **mods):

@@ -7,9 +7,9 @@ import dataclasses
 import pytest
 
 from rmgeco.experiments.presets import PRESETS
-from rmgeco.experiments.protocol import Unit, plan
 from rmgeco.experiments.schedule import makespan
 from rmgeco.experiments.store import ResultsStore
+from rmgeco.experiments.units import Unit, plan
 from tests.scripts import load_script
 
 UNITS = [Unit("scratch", "AS", "whole", 0), Unit("source", "AS", "whole", 1),

@@ -15,8 +15,8 @@ from rmgeco.experiments.analysis import (
     source_metrics,
     summary_markdown,
 )
-from rmgeco.experiments.config import ExperimentConfig
 from rmgeco.experiments.presets import PRESETS
+from rmgeco.experiments.study_config import ExperimentConfig
 
 
 def _row(variant: str, seed: int, step: int, context: int, ret: float, **kw) -> dict:

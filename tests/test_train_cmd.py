@@ -7,9 +7,9 @@ from pathlib import Path
 
 import pytest
 
-from rmgeco.agents.mods import mod_fields, parse_mods, variant_name
-from rmgeco.agents.tensorboard import read_scalars
 from rmgeco.cli import main
+from rmgeco.training.mods import mod_fields, parse_mods, variant_name
+from rmgeco.training.tensorboard import read_scalars
 
 TINY = ["--num-source", "1", "--num-target", "1", "--num-seeds", "2", "--eval-interval", "500",
         "--eval-episodes", "2", "--no-progress"]  # fmt: skip
@@ -85,7 +85,7 @@ def test_train_runs_tabular_q_learning_with_crm_on_office(
 def test_every_hyperparameter_is_a_flag_of_train_and_the_studies(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    from rmgeco.agents.config import PQNConfig
+    from rmgeco.algorithms.pqn import PQNConfig
     from rmgeco.commands.algo_flag import parse_command
     from rmgeco.commands.experiment_cmd import StudyCommand
     from rmgeco.commands.train_cmd import TrainCommand

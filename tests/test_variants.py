@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from rmgeco.agents.train_config import TrainConfig
-from rmgeco.experiments.config import ExperimentConfig
+from rmgeco.experiments.study_config import ExperimentConfig
 from rmgeco.experiments.variants import Variant, baseline_name, canonical, parse_variant
+from rmgeco.training.train_config import TrainConfig
 
 
 def test_names_are_canonical() -> None:

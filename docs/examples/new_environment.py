@@ -7,12 +7,12 @@ import jax
 import jax.numpy as jnp
 from flax import struct
 
-from rmgeco.agents.config import DEFAULT
-from rmgeco.agents.runner import train
-from rmgeco.agents.train_config import TrainConfig
+from rmgeco.algorithms.dqn import DEFAULT
 from rmgeco.core import Context, Domain, ReturnBounds, make_set
-from rmgeco.registry import register
+from rmgeco.core.registry import register
 from rmgeco.rm.io import load
+from rmgeco.training.runner import train
+from rmgeco.training.train_config import TrainConfig
 
 
 class CorridorParams(struct.PyTreeNode):  # a context's params: where the landmarks are

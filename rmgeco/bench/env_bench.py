@@ -15,8 +15,8 @@ from typing import Any, Literal
 import jax
 import numpy as np
 
-from rmgeco.env import AutoReset, MultiTaxi, make_env
 from rmgeco.envs.office import Office, make_office
+from rmgeco.envs.taxi import AutoReset, MultiTaxi, make_env
 
 GRID_NAVIGATION: dict[str, Any] = {
     "domain_map": "SMALL_4X4_RMGECO",
@@ -54,7 +54,7 @@ class EnvBenchConfig:
 @dataclass(frozen=True)
 class ResetOnDone:
     """Same-step automatic reset of any :class:`Environment` whose steps draw no randomness
-    (the reset reuses the step's key), as :class:`rmgeco.env.AutoReset` does for Multi-Taxi."""
+    (the reset reuses the step's key), as :class:`rmgeco.envs.taxi.AutoReset` does for Multi-Taxi."""
 
     env: Any
 

@@ -19,9 +19,9 @@ import jax.numpy as jnp
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
-from rmgeco.agents.setup import ContextArrays, Setup
-from rmgeco.agents.train import ChunkStats, env_step, init_state, learn
 from rmgeco.prng_cpu import unroll_threefry_on_cpu
+from rmgeco.training.setup import ContextArrays, Setup
+from rmgeco.training.train import ChunkStats, env_step, init_state, learn
 
 
 def compiled_flops(fn: Callable[..., Any], *args: Any) -> float:

@@ -4,7 +4,7 @@ SB3 stack beside them.
 The task is the one of the issue and of the paper's Fig. 3: Grid Navigation on the 4x4 map,
 10 source contexts of the ``obstacles`` space, 1x1 sectors, the ``paper`` hyperparameters,
 15 seeds trained at once (padded to a multiple of the host devices: see
-``rmgeco.agents.train.run_seeds``; only the real seeds are counted). Each variant is timed
+``rmgeco.training.train.run_seeds``; only the real seeds are counted). Each variant is timed
 as the jitted training chunks alone (acting, RM, replay and learning included, no
 evaluation): compile seconds are the first chunk's lowering and compilation, steps/s the
 steady chunks after it. ``benchmarks/sb3_baseline.py`` (the ``sb3`` extra) runs the same task
@@ -30,19 +30,20 @@ from typing import Any
 
 import jax
 
-from rmgeco.agents.config import PAPER, AlgoConfig, PQNConfig
-from rmgeco.agents.setup import make_setup
-from rmgeco.agents.train import Trainer, seed_keys
-from rmgeco.agents.train_config import TrainConfig
+from rmgeco.algorithms.dqn import PAPER
+from rmgeco.algorithms.pqn import PQNConfig
 from rmgeco.bench.roofline import matmul_peak_gflops, step_flops
-from rmgeco.registry import get_context_space
+from rmgeco.core.registry import get_context_space
+from rmgeco.training.setup import make_setup
+from rmgeco.training.train import Trainer, seed_keys
+from rmgeco.training.train_config import TrainConfig
 
 VARIANTS: dict[str, dict[str, Any]] = {
     "plain": {},
     "AS+RS": {"abstract_state": True, "reward_shaping": True},
     "AS+RS+GECO": {"abstract_state": True, "reward_shaping": True, "geco": True},
 }
-ALGOS: dict[str, AlgoConfig] = {"dqn": PAPER, "pqn": PQNConfig()}
+ALGOS: dict[str, Any] = {"dqn": PAPER, "pqn": PQNConfig()}
 """The algorithms timed: DQN with the paper's hyperparameters, PQN with its defaults."""
 SB3_SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "sb3_baseline.py"
 
@@ -89,7 +90,7 @@ class TrainBenchConfig:
 def time_variant(config: TrainBenchConfig, name: str, algo: str = "dqn") -> dict[str, float]:
     """Compile seconds and aggregate env steps/s of one variant's training chunks."""
     contexts = get_context_space("obstacles").sample(
-        "gn", config.num_source, 1, seed=config.seed, sector_size=1
+        "gn", config.num_source, 1, seed=config.seed, resolution=1
     )
     train_config = TrainConfig(
         algo=ALGOS[algo], num_seeds=config.seeds, eval_interval=config.chunk,

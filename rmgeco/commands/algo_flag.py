@@ -9,18 +9,22 @@ chosen algorithm's fields as ``--algo.FIELD``.
 from __future__ import annotations
 
 import argparse
+import warnings
 from collections.abc import Callable, Sequence
 from typing import TypeVar
 
 import tyro
 
-from rmgeco.agents.config import ALGO_PRESETS
+from rmgeco.algorithms import algo_help, algo_presets
+from rmgeco.core.registry import listing
 
 C = TypeVar("C")
-ALGO_HELP = (
-    "--algo NAME picks the algorithm and its defaults (" + ", ".join(ALGO_PRESETS) + "); "
-    "--algo.FIELD sets one of its hyperparameters (`--algo NAME --help` lists them)."
-)
+
+
+def algo_flag_help() -> str:
+    """What ``--algo`` takes, from the registered algorithms."""
+    return (f"--algo NAME picks the algorithm and its defaults ({algo_help()}); --algo.FIELD "
+            "sets one of its hyperparameters (`--algo NAME --help` lists them).")  # fmt: skip
 
 
 def selector(args: Sequence[str], flag: str, *, takes_value: bool = True) -> str | bool | None:
@@ -40,12 +44,18 @@ def parse_command(
     prog: str, description: str,
 ) -> C:  # fmt: skip
     """``tyro.cli(cls)`` with defaults ``default(algo)``, ``algo`` the ``--algo`` given (or
-    None); an unknown name is refused before parsing, naming the allowed ones."""
+    None); an unknown name is refused before parsing, naming the allowed ones. The
+    description lists the registered algorithms, environments, tasks and context spaces."""
     name = selector(args, "--algo")
-    if name is not None and name not in ALGO_PRESETS:
-        raise ValueError(f"--algo {name!r}; allowed: {', '.join(ALGO_PRESETS)}")
-    return tyro.cli(
-        cls, args=list(args), default=default(name),  # type: ignore[arg-type]
-        prog=prog, description=f"{description} {ALGO_HELP}",
-        config=(tyro.conf.AvoidSubcommands,),
-    )  # fmt: skip
+    presets = algo_presets()
+    if name is not None and name not in presets:
+        raise ValueError(f"--algo {name!r}; allowed: {', '.join(presets)}")
+    with warnings.catch_warnings():
+        # ``TrainConfig.algo`` is annotated with the algorithm protocol; tyro reads the
+        # fields from the default's own class and says so.
+        warnings.filterwarnings("ignore", message="The field `algo` is annotated")
+        return tyro.cli(
+            cls, args=list(args), default=default(name),  # type: ignore[arg-type]
+            prog=prog, description=f"{description} {algo_flag_help()} {listing()}",
+            config=(tyro.conf.AvoidSubcommands,),
+        )  # fmt: skip

@@ -17,25 +17,29 @@ from typing import Annotated, Literal
 
 import tyro
 
-from rmgeco.agents.config import AlgoName, algo_preset
-from rmgeco.agents.tensorboard import LogFormat, check_tensorboard
+from rmgeco.algorithms import algo_preset
 from rmgeco.commands.algo_flag import parse_command, selector
-from rmgeco.experiments.analysis import metric_rows, study_metrics, summary_markdown
+from rmgeco.experiments.analysis import claim_scope, metric_rows, study_metrics, summary_markdown
 from rmgeco.experiments.claims import claim_rows, claims_markdown
-from rmgeco.experiments.config import ExperimentConfig, sector_label
-from rmgeco.experiments.executors import Executor, ExecutorOptions
+from rmgeco.experiments.executor_options import ExecutorOptions
+from rmgeco.experiments.executors import Executor
 from rmgeco.experiments.learning import LearningStudy, run_learning_study
 from rmgeco.experiments.legacy import study_identity
 from rmgeco.experiments.presets import PRESETS, Study, get_preset
-from rmgeco.experiments.protocol import context_set, run_experiment
+from rmgeco.experiments.protocol import make_executor, run_experiment
 from rmgeco.experiments.store import ResultsStore
+from rmgeco.experiments.study_config import ExperimentConfig, resolution_label
+from rmgeco.experiments.units import context_set
+from rmgeco.training.tensorboard import LogFormat, check_tensorboard
 
 
 def context_sets(config: ExperimentConfig) -> dict[str, object]:
     """Every context set of the study, as JSON (for the manifest)."""
     return {
-        f"{sector_label(sector)}/n={n}": json.loads(context_set(config, sector, n).to_json())
-        for sector in config.sector_sizes
+        f"{resolution_label(resolution)}/n={n}": json.loads(
+            context_set(config, resolution, n).to_json()
+        )
+        for resolution in config.resolution_names
         for n in config.source_sizes
     }
 
@@ -60,7 +64,7 @@ def run_study(
     rows = metric_rows(per_seed)
     store.write_metrics(rows)
     text = summary_markdown(config, rows, time.perf_counter() - began, store.unit_seconds())
-    text += claims_markdown(claim_rows(per_seed))
+    text += claims_markdown(claim_rows(per_seed, claim_scope(config)))
     store.write_summary(text)
     return text
 
@@ -72,9 +76,9 @@ class StudyCommand:
 
     study: Annotated[Study, tyro.conf.arg(name="")]
     """The study: contexts, variants, sizes and the runs' training configuration."""
-    algo_name: Annotated[AlgoName | None, tyro.conf.arg(name="algo")] = None
-    """Algorithm and its defaults (dqn, dqn-paper, dqn-office, qlearning, pqn); None: the
-    preset's. --algo.FIELD sets a hyperparameter."""
+    algo_name: Annotated[str | None, tyro.conf.arg(name="algo")] = None
+    """Algorithm and its defaults, a registered name (listed under the usage line); None:
+    the preset's. --algo.FIELD sets a hyperparameter."""
     out: Path | None = None
     """Results folder (default: runs/NAME, runs/NAME-quick with --quick)."""
     resume: bool = False
@@ -95,7 +99,7 @@ class StudyCommand:
             return self
         train = dataclasses.replace(self.study.train, algo=algo_preset(name))
         study = dataclasses.replace(self.study, train=train)
-        return dataclasses.replace(self, study=study, algo_name=name)  # type: ignore[arg-type]
+        return dataclasses.replace(self, study=study, algo_name=name)
 
 
 def _run(command: StudyCommand, default_out: Path) -> int:
@@ -111,7 +115,7 @@ def _run(command: StudyCommand, default_out: Path) -> int:
         print(run_learning_study(study, out, command.resume))
     else:
         # First: Ray starts before this process's JAX computes anything.
-        executor = command.run_on.make()
+        executor = make_executor(command.run_on)
         print(run_study(study, out, command.resume, log=command.log, executor=executor))
     print(f"results in {out}; plot them with `rmgeco plot {out}`")
     return 0
@@ -140,7 +144,7 @@ def transfer(args: list[str]) -> int:
     command = parse_command(
         StudyCommand, lambda algo: StudyCommand(ExperimentConfig()).with_algo(algo), args,
         prog="rmgeco transfer",
-        description="A custom transfer study: any setting, space, variants, sector and "
+        description="A custom transfer study: any setting, space, variants, resolution and "
         "source sizes, algorithm, seeds.",
     )  # fmt: skip
     if command.quick:
@@ -158,7 +162,7 @@ class PlotCommand:
     """Where the pictures go (default: FOLDER/plots)."""
     per_context: bool = False
     """Also draw every context's curves, one figure per variant (contexts__<variant>)."""
-    colour_by: Literal["sector_size", "source_size", "variant"] | None = None
+    colour_by: Literal["resolution", "source_size", "variant"] | None = None
     """Colour the curves by this axis instead of the automatic choice."""
     formats: tuple[str, ...] = ("png", "pdf")
     """Picture formats."""

@@ -5,11 +5,20 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Annotated
 
-from rmgeco.core.contexts import Context
-from rmgeco.core.task import Task, parse_resolution
-from rmgeco.registry import get_context_space, get_domain, make_task
+import tyro
+
+from rmgeco.core.context import Context
+from rmgeco.core.registry import (
+    domain_of,
+    get_context_space,
+    get_domain,
+    make_task,
+    task_defaults,
+    task_names,
+)
+from rmgeco.core.task import Task, parse_resolution, parse_task_options
 from rmgeco.rm.draw import draw
 from rmgeco.rm.machine import RewardMachine
 from rmgeco.rm.shaping import potentials, shaped_edges
@@ -19,19 +28,21 @@ from rmgeco.rm.shaping import potentials, shaped_edges
 class RMShowConfig:
     """Which reward machine to show."""
 
-    env: str = "taxi"
-    """Environment: taxi (Multi-Taxi) or office."""
+    env: str | None = None
+    """Environment (the list is under the usage line); its first task unless --setting."""
     setting: str | None = None
-    """Task: gn, ap, pd, pdfc (Multi-Taxi) or office; default: the environment's first."""
-    task: str | None = None
-    """Office: which of its tasks, t1-t4 (default t1)."""
-    map: str | None = None
-    """Multi-Taxi: built-in map name (default: the setting's map)."""
-    sector_size: str = "1"
-    """Sector side in cells, or 'whole' for the whole map as one sector (Multi-Taxi)."""
+    """Task: a registered task's name; default: the environment's first (gn without --env)."""
+    resolution: str | None = None
+    """RM resolution, as the task reads it (Multi-Taxi: a sector side in cells, or 'whole');
+    None: the task's finest default."""
     context_space: str | None = None
-    """Draw the context from this space (obstacles, fixed-entities, changing-entities,
-    tasks, objects); without one the task's own options are used."""
+    """Draw the context from this space (the list is under the usage line); without one the
+    task's own options make the context (Office: task=t3)."""
+    task_options: Annotated[tuple[str, ...], tyro.conf.arg(name="task-option"),
+                            tyro.conf.UseAppendAction] = ()  # fmt: skip
+    """The task's and the space's options, each KEY=VALUE (VALUE read as JSON when it is) or
+    one JSON object; repeat the flag (Multi-Taxi: domain_map=small, observe_entities=true;
+    Office: max_steps=500). The space and the task check them and name what is allowed."""
     seed: int = 0
     """Seed of the context draw."""
     index: int = 0
@@ -42,32 +53,27 @@ class RMShowConfig:
     """Write the picture here (.png, .pdf or .svg)."""
 
 
-def _options(config: RMShowConfig) -> dict[str, Any]:
-    options: dict[str, Any] = {}
-    if config.map is not None:
-        options["domain_map"] = config.map
-    if config.task is not None:
-        options["task"] = config.task
-    return options
-
-
 def task_and_context(config: RMShowConfig) -> tuple[Task, Context]:
     """The task and the chosen context."""
-    domain = get_domain(config.env)
+    if config.env is not None:
+        domain = get_domain(config.env)
+    else:
+        domain = domain_of(config.setting or task_names()[0])
     setting = config.setting or next(iter(domain.tasks))
     if setting not in domain.tasks:
         raise ValueError(
-            f"{config.env} has no task {setting!r}; allowed: {', '.join(domain.tasks)}"
+            f"{domain.name} has no task {setting!r}; allowed: {', '.join(domain.tasks)}"
         )
-    resolution = parse_resolution(config.sector_size)
+    resolution = parse_resolution(config.resolution or task_defaults(setting).resolutions[-1])
+    options = parse_task_options(config.task_options)
     if config.context_space is None:
-        task = make_task(setting, _options(config), resolution)
+        task = make_task(setting, options, resolution)
         return task, task.context({})
     if config.index < 0:
         raise ValueError(f"index {config.index}; give 0 or more")
     space = get_context_space(config.context_space)
     contexts = space.sample(setting, config.index + 1, 0, config.seed, resolution,
-                            **_options(config))  # fmt: skip
+                            **options)  # fmt: skip
     return contexts.task, contexts.source[config.index]
 
 

@@ -6,7 +6,7 @@ seed, context set and context: greedy return, success, length), ``train.csv`` (p
 seed: training episodes and update diagnostics), ``summary.json`` (config, timings, best
 steps), and checkpoints (``checkpoint/``) from which ``--resume`` continues bit for bit; with
 ``--log tensorboard`` also TensorBoard event files in ``tensorboard/seed_<i>``
-(:mod:`rmgeco.agents.tensorboard`).
+(:mod:`rmgeco.training.tensorboard`).
 """
 
 from __future__ import annotations
@@ -18,16 +18,17 @@ from typing import Annotated
 
 import tyro
 
-from rmgeco.agents.config import AlgoName, algo_preset
-from rmgeco.agents.mods import mod_fields, variant_name
-from rmgeco.agents.runner import Results, run
-from rmgeco.agents.setup import make_setup
-from rmgeco.agents.tensorboard import LogFormat, check_tensorboard, write_events
-from rmgeco.agents.train_config import TrainConfig
-from rmgeco.commands.run_folder import check_folder, start_folder
+from rmgeco.algorithms import algo_preset
+from rmgeco.core.context_sets import load_context_set
 from rmgeco.core.contexts import ContextSet
-from rmgeco.core.task import parse_resolution
-from rmgeco.registry import get_context_space
+from rmgeco.core.registry import check_space, get_context_space, task_defaults
+from rmgeco.core.task import parse_resolution, parse_task_options
+from rmgeco.experiments.run_folder import check_folder, start_folder
+from rmgeco.training.mods import mod_fields, variant_name
+from rmgeco.training.runner import Results, run
+from rmgeco.training.setup import make_setup
+from rmgeco.training.tensorboard import LogFormat, check_tensorboard, write_events
+from rmgeco.training.train_config import TrainConfig
 
 COMMAND_TRAINING = TrainConfig(num_seeds=4, total_steps=100_000, eval_interval=5_000)
 """``rmgeco train``'s training defaults."""
@@ -40,24 +41,30 @@ class TrainCommand:
     ``--gnn-layer``, ``--algo.learning-rate``)."""
 
     setting: str = "gn"
-    """Task: gn, ap, pd, pdfc (Multi-Taxi) or office."""
-    context_space: str = "obstacles"
-    """Context space: obstacles, fixed-entities, changing-entities (Multi-Taxi), tasks, objects (Office)."""
+    """Task: a registered task's name (the list is under the usage line)."""
+    context_space: str | None = None
+    """Context space that draws the task's contexts; None: the task's default."""
     num_source: int = 10
     """Source contexts (trained on)."""
     num_target: int = 1
     """Target contexts (evaluated on as well)."""
-    sector_size: str = "1"
-    """Sector side in cells of the reward machines, or 'whole'."""
+    resolution: str | None = None
+    """RM resolution, as the task reads it (Multi-Taxi: a sector side in cells, or 'whole');
+    None: the task's finest default."""
+    task_options: Annotated[tuple[str, ...], tyro.conf.arg(name="task-option"),
+                            tyro.conf.UseAppendAction] = ()  # fmt: skip
+    """The task's and the space's options, each KEY=VALUE (VALUE read as JSON when it is) or
+    one JSON object; repeat the flag (Multi-Taxi: domain_map=small; Office: max_steps=500).
+    The space and the task check them and name what is allowed."""
     context_seed: int = 0
     """Seed of the context draw."""
     contexts: Path | None = None
     """A saved context set (rmgeco contexts sample) instead of drawing one."""
     mods: tuple[str, ...] = ()
     """Modifications: any of AS RS GECO GECOUPT CRM (none: the plain algorithm)."""
-    algo_name: Annotated[AlgoName, tyro.conf.arg(name="algo")] = "dqn"
-    """Algorithm and its defaults: dqn, dqn-paper (the original's DQN exactly), dqn-office
-    (gamma 0.9), qlearning, pqn (docs/algorithms.md); --algo.FIELD sets a hyperparameter."""
+    algo_name: Annotated[str, tyro.conf.arg(name="algo")] = "dqn"
+    """Algorithm and its defaults, a registered name (the list is under the usage line);
+    --algo.FIELD sets a hyperparameter."""
     out: Path = Path("runs/train")
     """Output folder."""
     resume: bool = False
@@ -77,7 +84,7 @@ class TrainCommand:
         if algo is None:
             return command
         train = dataclasses.replace(command.train, algo=algo_preset(algo))
-        return dataclasses.replace(command, algo_name=algo, train=train)  # type: ignore[arg-type]
+        return dataclasses.replace(command, algo_name=algo, train=train)
 
     def train_config(self) -> TrainConfig:
         """The TrainConfig these options describe."""
@@ -90,16 +97,20 @@ class TrainCommand:
     def context_set(self) -> ContextSet:
         """The saved set, or one drawn from the options."""
         if self.contexts is not None:
-            return ContextSet.load(self.contexts)
-        return get_context_space(self.context_space).sample(
+            return load_context_set(self.contexts)
+        defaults = task_defaults(self.setting)
+        space = self.context_space or defaults.context_space
+        check_space(space, self.setting)
+        return get_context_space(space).sample(
             self.setting, self.num_source, self.num_target, self.context_seed,
-            parse_resolution(self.sector_size),
+            parse_resolution(self.resolution or defaults.resolutions[-1]),
+            **parse_task_options(self.task_options),
         )  # fmt: skip
 
 
 def run_train(command: TrainCommand) -> tuple[Results, str]:
     """Train, write everything to ``command.out``, and return a short report. Everything is
-    checked (options, contexts, the folder: :mod:`rmgeco.commands.run_folder`) before the
+    checked (options, contexts, the folder: :mod:`rmgeco.experiments.run_folder`) before the
     first file is written."""
     config, contexts = command.train_config(), command.context_set()
     setup, source, sets = make_setup(config, contexts, ("source", "target"))

@@ -15,7 +15,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from rmgeco.core.contexts import Context
+from rmgeco.core.context import Context
 from rmgeco.core.environment import Environment
 from rmgeco.core.task import Task
 

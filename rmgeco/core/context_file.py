@@ -1,4 +1,5 @@
-"""Reading a context-set file with every field checked (:meth:`ContextSet.from_json`).
+"""Reading a context-set file with every field checked
+(:func:`rmgeco.core.context_sets.context_set_from_json`).
 
 The JSON tree is read with its numbers (no NaN, no Infinity, none beyond float64), repeated
 keys and depth checked, then the top-level fields by type; errors are
@@ -15,9 +16,11 @@ import reprlib
 from typing import Any
 
 FORMAT = "rmgeco.contexts/1"
-KEYS = ("format", "space", "setting", "sector_size", "seed", "options", "env_options", "source",
+KEYS = ("format", "space", "setting", "resolution", "seed", "options", "env_options", "source",
         "target")  # fmt: skip
 """The keys of a context-set file, each required."""
+OLD_KEYS = {"sector_size": "resolution"}
+"""Keys files written before 2026-12-21 used, read as their new names."""
 MAX_DEPTH = 32
 """Deepest nesting of arrays and objects a context-set file may have (a saved set has ~6)."""
 MAX_TEXT_CHARS = 64 * 2**20
@@ -127,29 +130,33 @@ def _kind(value: Any) -> str:
     return kinds.get(type(value), "number")
 
 
-def check_fields(data: dict[str, Any], name: str) -> None:
-    """Each top-level field present and of its type (the task checks the options and
-    descriptions)."""
+def resolution_of(data: dict[str, Any]) -> Any:
+    """The file's RM resolution, under its new key or the one older files used."""
+    return data["resolution"] if "resolution" in data else data["sector_size"]
+
+
+def check_fields(data: dict[str, Any], name: str, tasks: list[str]) -> None:
+    """Each top-level field present and of its type (the task checks the options,
+    descriptions and resolution); ``tasks``: the registered task names."""
     if data.get("format") != FORMAT:
         raise file_error(
             name, "format", f"{data.get('format')!r}: not a context set; need {FORMAT!r}"
         )
+    data = {OLD_KEYS.get(k, k): v for k, v in data.items()}
     unknown = [k for k in data if k not in KEYS]
     if unknown:
         raise file_error(name, unknown[0], f"unknown key; allowed: {', '.join(KEYS)}")
     for key in KEYS:
         if key not in data:
             raise file_error(name, key, f"missing; a context set has the keys {', '.join(KEYS)}")
-    from rmgeco.registry import task_names
-
-    tasks = task_names()
     checks: dict[str, tuple[bool, str]] = {
         "space": (isinstance(data["space"], str) and bool(data["space"]),
                   "the context space's name, a non-empty string"),
         "setting": (data["setting"] in tasks if isinstance(data["setting"], str) else False,
                     f"a registered task: {', '.join(tasks)}"),
-        "sector_size": (data["sector_size"] in (None, "whole") or _count(data["sector_size"], 1),
-                        "a positive int (cells per sector side), null or \"whole\""),
+        "resolution": (data["resolution"] is None or isinstance(data["resolution"], str)
+                       or _count(data["resolution"], 1),
+                       "null, a string or a positive int, as the task reads it"),
         "seed": (_count(data["seed"], 0), "an int >= 0"),
         "options": (isinstance(data["options"], dict), "an object of the sampling options"),
         "env_options": (isinstance(data["env_options"], dict), "an object of the task's options"),

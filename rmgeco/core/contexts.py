@@ -1,58 +1,29 @@
-"""Contexts and context sets, for any registered task (see ``docs/contexts.md``).
+"""Context sets and context spaces, for any registered task (see ``docs/contexts.md``).
 
-A :class:`Context` is one MDP of the contextual MDP: env params plus its reward machine, and
-the JSON-able ``description`` it was built from. A :class:`ContextSet` holds the source and
-target contexts of one draw; it names its task (``setting``), the task's options and the RM
-resolution, so that saving it keeps only the descriptions and loading rebuilds params and
-machines through the task. A :class:`ContextSpace` says how contexts differ and draws sets.
+A :class:`ContextSet` holds the source and target contexts (:class:`rmgeco.core.context.Context`)
+of one draw and the task they share; it names its task (``setting``), the task's options and
+the RM resolution, so that saving it keeps only the descriptions and loading
+(:mod:`rmgeco.core.context_sets`) rebuilds params and machines through the task. A
+:class:`ContextSpace` says how contexts differ and draws sets.
 """
 
 from __future__ import annotations
 
-import functools
 import json
 import math
-from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal, Protocol
+from typing import Any, Literal, Protocol
 
-import jax
-import jax.numpy as jnp
 import numpy as np
 
 from rmgeco.atomic import write_text_atomic
-from rmgeco.core.context_file import (
-    FORMAT,
-    MAX_TEXT_CHARS,
-    check_fields,
-    file_error,
-    located,
-    read_tree,
-)
-from rmgeco.core.context_file import ContextSetError as ContextSetError  # re-exported
+from rmgeco.core.context import Context, stack_params
+from rmgeco.core.context_file import FORMAT
+from rmgeco.core.task import Resolution, Task
 from rmgeco.rm.machine import RewardMachine
 
-if TYPE_CHECKING:
-    from rmgeco.core.task import Resolution, Task
-
 Which = Literal["source", "target"]
-Description = dict[str, Any]
-
-
-@dataclass(frozen=True, eq=False)
-class Context:
-    """One context: its env params, its reward machine, and the ``description`` (JSON-able)
-    that the task rebuilds both from."""
-
-    params: Any
-    machine: RewardMachine
-    description: Description
-
-
-def stack_params(params: Sequence[Any]) -> Any:
-    """One batched params pytree (leading axis: contexts) from several of one static config."""
-    return jax.tree.map(lambda *leaves: jnp.stack(leaves), *params)
 
 
 @dataclass(frozen=True, eq=False)
@@ -62,8 +33,9 @@ class ContextSet:
     space: str
     setting: str
     """The registered task's name (``gn``, ``ap``, ``pd``, ``pdfc``, ``office``, ...)."""
-    sector_size: Resolution
-    """The RM resolution (a sector side in cells, or None for the whole map)."""
+    resolution: Resolution
+    """The RM resolution, in the task's own terms (Multi-Taxi: a sector side in cells, or
+    None for the whole map)."""
     seed: int
     options: dict[str, Any]
     """The keyword options ``sample`` was called with."""
@@ -71,13 +43,8 @@ class ContextSet:
     """The task's options shared by every context (for Multi-Taxi: the env options)."""
     source: tuple[Context, ...]
     target: tuple[Context, ...]
-
-    @functools.cached_property
-    def task(self) -> Task:
-        """The task every context of the set runs (built once per set)."""
-        from rmgeco.registry import make_task
-
-        return make_task(self.setting, self.env_options, self.sector_size)
+    task: Task = field(repr=False)
+    """The task every context of the set runs (built once, by whoever built the set)."""
 
     def contexts(self, which: Which = "source") -> tuple[Context, ...]:
         if which not in ("source", "target"):
@@ -105,7 +72,7 @@ class ContextSet:
             "format": FORMAT,
             "space": self.space,
             "setting": self.setting,
-            "sector_size": self.sector_size,
+            "resolution": self.resolution,
             "seed": self.seed,
             "options": self.options,
             "env_options": self.env_options,
@@ -114,75 +81,9 @@ class ContextSet:
         }
         return _dumps(_encode(data)) + "\n"
 
-    @classmethod
-    def from_json(cls, text: str | bytes, name: str = "context set") -> ContextSet:
-        """The set a :meth:`to_json` text holds; ``name`` (e.g. the file) heads each error.
-
-        Raises:
-            ContextSetError: for any text that is not a valid context set (not JSON, too deep,
-                NaN, a missing key, a field of the wrong type, a context the task refuses).
-        """
-        data = read_tree(text, name)
-        check_fields(data, name)
-        from rmgeco.registry import make_task
-
-        fields = {k: data[k] for k in ("options", "env_options", "source", "target")}
-        fields = _decode(fields)
-        try:
-            task = make_task(data["setting"], fields["env_options"], data["sector_size"])
-        except ValueError as error:  # a factory names the resolution when it is at fault
-            if "sector" in str(error):
-                problem = str(error).removeprefix("sector_size: ")
-                raise file_error(name, "sector_size", problem) from error
-            raise located(name, "env_options", fields["env_options"], error) from error
-        built = []
-        for which in ("source", "target"):
-            contexts = []
-            for i, description in enumerate(fields[which]):
-                try:
-                    contexts.append(task.context(description))
-                except ValueError as error:
-                    raise located(name, f"{which}[{i}]", description, error) from error
-            built.append(tuple(contexts))
-        return _assemble(task, data["space"], data["setting"], data["sector_size"], data["seed"],
-                         fields["options"], fields["env_options"], built)  # fmt: skip
-
     def save(self, path: str | Path) -> None:
         """Write atomically: a temporary file in the same folder, then a rename."""
         write_text_atomic(path, self.to_json())
-
-    @classmethod
-    def load(cls, path: str | Path) -> ContextSet:
-        """The set saved at ``path``: ContextSetError naming the file for a bad file, an
-        OSError naming it for a missing or unreadable one."""
-        path = Path(path)
-        size = path.stat().st_size
-        if size > MAX_TEXT_CHARS * 4:  # UTF-8: at most 4 bytes a character
-            raise file_error(str(path), "(file)", f"{size} bytes; allowed: at most "
-                         f"{MAX_TEXT_CHARS} characters")  # fmt: skip
-        return cls.from_json(path.read_bytes(), name=str(path))
-
-
-def make_set(
-    space: str, setting: str, resolution: Resolution, seed: int, options: dict[str, Any],
-    task_options: dict[str, Any], source: Sequence[Description], target: Sequence[Description],
-) -> ContextSet:  # fmt: skip
-    """A ContextSet whose contexts the task ``setting`` builds from their descriptions."""
-    from rmgeco.registry import make_task
-
-    task = make_task(setting, task_options, resolution)
-    built = [tuple(task.context(d) for d in ds) for ds in (source, target)]
-    return _assemble(task, space, setting, resolution, seed, options, task_options, built)
-
-
-def _assemble(
-    task: Task, space: str, setting: str, resolution: Resolution, seed: int,
-    options: dict[str, Any], task_options: dict[str, Any], built: list[tuple[Context, ...]],
-) -> ContextSet:  # fmt: skip
-    contexts = ContextSet(space, setting, resolution, seed, dict(options), dict(task_options),
-                          built[0], built[1])  # fmt: skip
-    contexts.__dict__["task"] = task  # the cached_property: the same task, not a second one
-    return contexts
 
 
 class ContextSpace(Protocol):
@@ -204,7 +105,7 @@ class ContextSpace(Protocol):
 
     def sample(
         self, setting: str, num_source: int, num_target: int = 1, seed: int = 0,
-        sector_size: Resolution = 1, **options: Any,
+        resolution: Resolution = 1, **options: Any,
     ) -> ContextSet:  # fmt: skip
         ...
 
@@ -232,11 +133,3 @@ def _dumps(value: Any, level: int = 0) -> str:
     if isinstance(value, list) and any(isinstance(v, dict | str) for v in value):
         return "[\n" + ",\n".join(pad + _dumps(v, level + 1) for v in value) + f"\n{end}]"
     return json.dumps(value)
-
-
-def _decode(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {k: _decode(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [_decode(v) for v in value]
-    return float(value) if value in ("inf", "-inf") else value

@@ -5,7 +5,7 @@ A :class:`Task` is one environment with a fixed static config and a fixed RM res
 propositions its reward machines read, labels env states with them (in JAX), builds each
 context (params + reward machine) from a JSON-able description, and says when an episode
 succeeded. A :class:`TaskFactory` makes a Task from its registered name's options and a
-resolution; ``rmgeco.registry`` holds the factories.
+resolution; ``rmgeco.core.registry`` holds the factories.
 
 Contexts of one set share the Task, so they share the env's static config and the
 propositions; the reward machines of a set may differ (Office's ``tasks`` space gives each
@@ -14,16 +14,15 @@ context another machine on the same map).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+import json
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Literal, Protocol, runtime_checkable
+from typing import Any, Literal, Protocol, runtime_checkable
 
 import jax
 
+from rmgeco.core.context import Context
 from rmgeco.core.environment import Environment
-
-if TYPE_CHECKING:
-    from rmgeco.core.contexts import Context
 
 RewardSource = Literal["env", "rm"]
 """Which reward a task pays: the environment's own, or its reward machine's (unshaped)."""
@@ -96,5 +95,29 @@ def parse_resolution(text: str) -> Resolution:
     if text.lower() in {"whole", "none"}:
         return None
     if not text.isdigit() or int(text) < 1:
-        raise ValueError(f"sector size {text!r}; give a positive number of cells or 'whole'")
+        raise ValueError(f"resolution {text!r}; give a positive number or 'whole'")
     return int(text)
+
+
+def parse_task_options(items: Sequence[str]) -> dict[str, Any]:
+    """``--task-option`` values as keywords: each ``KEY=VALUE`` (VALUE read as JSON when it
+    parses, else kept as text) or one JSON object; the task and its space check them."""
+    options: dict[str, Any] = {}
+    for item in items:
+        text = item.strip()
+        if text.startswith("{"):
+            try:
+                given = json.loads(text)
+            except json.JSONDecodeError as error:
+                raise ValueError(f"--task-option {item!r}: not a JSON object ({error})") from None
+            options.update(given)
+            continue
+        key, sep, value = text.partition("=")
+        if not sep or not key.strip().isidentifier():
+            raise ValueError(f"--task-option {item!r}: give KEY=VALUE (e.g. max_steps=500) "
+                             "or a JSON object")  # fmt: skip
+        try:
+            options[key.strip()] = json.loads(value)
+        except json.JSONDecodeError:
+            options[key.strip()] = value
+    return options

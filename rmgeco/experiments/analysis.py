@@ -2,9 +2,9 @@
 
 Scores are normalised per target context: ``(return - worst) / (optimal - worst)`` clipped to
 [0, 1], with ``optimal`` the exact solver's optimum of the context (mean over start cells,
-the task's solver, e.g. ``rmgeco.tasks.optimum``) and ``worst`` the return of an episode that earns nothing but the
+the task's solver, e.g. ``rmgeco.envs.taxi.optimum``) and ``worst`` the return of an episode that earns nothing but the
 step cost until ``max_steps``. A seed's curve is the mean over the target contexts. Then, per
-sector size, variant and source size, against the variant's scratch baseline on the target:
+resolution, variant and source size, against the variant's scratch baseline on the target:
 jumpstart (JS), time-to-threshold (TT, censored where never reached), transfer ratio (TR),
 AUC and final score of the transfer curves; each summarised over seeds (mean, IQM, bootstrap
 95 % CI) and, for every GECO variant, the probability that it improves on the same
@@ -25,27 +25,38 @@ import numpy as np
 
 from rmgeco.core.contexts import ContextSet
 from rmgeco.experiments import metrics as m
-from rmgeco.experiments.config import ExperimentConfig, sector_label
-from rmgeco.experiments.protocol import context_set
+from rmgeco.experiments.claims import Scope
+from rmgeco.experiments.study_config import ExperimentConfig, resolution_label
+from rmgeco.experiments.units import context_set
 from rmgeco.experiments.variants import baseline_name
 
 METRICS = ("jumpstart", "time_to_threshold", "transfer_ratio", "auc", "final")
 SOURCE_METRICS = ("source_time_to_threshold", "source_auc", "source_final")
-Key = tuple[str, str, int]  # (sector label, variant, source size)
+Key = tuple[str, str, int]  # (resolution label, variant, source size)
 Bounds = tuple[np.ndarray, np.ndarray]  # (worst, optimal) return per context
 
 
 def score_bounds(config: ExperimentConfig) -> Bounds:
     """``(worst, optimal)`` returns of each target context, ``[num_target]`` each (the
     task's ``return_bounds``)."""
-    contexts = context_set(config, config.sector_sizes[0], min(config.source_sizes))
+    contexts = context_set(config, config.resolution_names[0], min(config.source_sizes))
     return _bounds(contexts, "target")
 
 
 def source_bounds(config: ExperimentConfig) -> dict[tuple[str, int], Bounds]:
-    """``{(sector label, source size): (worst, optimal)}`` of each source set's contexts."""
-    return {(sector_label(sector), n): _bounds(context_set(config, sector, n), "source")
-            for sector in config.sector_sizes for n in config.source_sizes}  # fmt: skip
+    """``{(resolution label, source size): (worst, optimal)}`` of each source set's contexts."""
+    return {(resolution_label(resolution), n): _bounds(context_set(config, resolution, n), "source")
+            for resolution in config.resolution_names for n in config.source_sizes}  # fmt: skip
+
+
+def claim_scope(config: ExperimentConfig) -> Scope:
+    """The study's resolutions (coarse to fine) and each one's machine size: the most states
+    of a source context's machine at the largest source size."""
+    largest = max(config.source_sizes)
+    states = {resolution_label(r): max(m.num_states for m in context_set(config, r, largest)
+                                       .machines("source"))
+              for r in config.resolution_names}  # fmt: skip
+    return Scope(tuple(resolution_label(r) for r in config.resolution_names), states)
 
 
 def _bounds(contexts: ContextSet, which: str) -> Bounds:
@@ -61,7 +72,7 @@ def _bounds(contexts: ContextSet, which: str) -> Bounds:
 
 
 def curves(rows: Iterable[dict[str, Any]], bounds: tuple[np.ndarray, np.ndarray]) -> dict:
-    """``{(phase, sector, variant, n): (steps [T], scores [S, T])}``: normalised target
+    """``{(phase, resolution, variant, n): (steps [T], scores [S, T])}``: normalised target
     curves, each seed's the mean over target contexts."""
     return _normalised_curves(
         rows, lambda r: r["context_set"] == "target" and r["phase"] != "source",
@@ -71,7 +82,7 @@ def curves(rows: Iterable[dict[str, Any]], bounds: tuple[np.ndarray, np.ndarray]
 
 
 def source_curves(rows: Iterable[dict[str, Any]], bounds: dict[tuple[str, int], Bounds]) -> dict:
-    """``{(sector, variant, n): (steps [T], scores [S, T])}``: the source runs' normalised
+    """``{(resolution, variant, n): (steps [T], scores [S, T])}``: the source runs' normalised
     curves on their own source contexts, each seed's the mean over them."""
     return _normalised_curves(
         rows, lambda r: r["phase"] == "source" and r["context_set"] == "source",
@@ -105,7 +116,7 @@ def _seed_curves(cells: dict[tuple[int, int], list[float]]) -> tuple[np.ndarray,
 
 
 def source_metrics(config: ExperimentConfig, by_curve: dict) -> dict[Key, dict[str, Any]]:
-    """Per-seed source-side values ``{(sector, variant, n): {metric: values [S]}}``: steps
+    """Per-seed source-side values ``{(resolution, variant, n): {metric: values [S]}}``: steps
     to ``config.threshold`` on the source contexts (censored where never reached), AUC and
     final score of the source curves."""
     return {key: {"source_time_to_threshold": m.time_to_threshold(steps, scores, config.threshold),
@@ -115,15 +126,15 @@ def source_metrics(config: ExperimentConfig, by_curve: dict) -> dict[Key, dict[s
 
 
 def transfer_metrics(config: ExperimentConfig, by_curve: dict) -> dict[Key, dict[str, Any]]:
-    """Per-seed metric values ``{(sector, variant, n): {metric: values [S]}}`` (TT as a
+    """Per-seed metric values ``{(resolution, variant, n): {metric: values [S]}}`` (TT as a
     :class:`metrics.TimeToThreshold`)."""
     out: dict[Key, dict[str, Any]] = {}
-    for (phase, sector, variant, n), (steps, scores) in sorted(by_curve.items()):
+    for (phase, resolution, variant, n), (steps, scores) in sorted(by_curve.items()):
         if phase != "transfer":
             continue
-        _, scratch = by_curve[("scratch", sector, variant, 0)]
+        _, scratch = by_curve[("scratch", resolution, variant, 0)]
         auc, scratch_auc = m.area_under_curve(steps, scores), m.area_under_curve(steps, scratch)
-        out[(sector, variant, n)] = {
+        out[(resolution, variant, n)] = {
             "jumpstart": m.jumpstart(scores, scratch, config.jumpstart_evals),
             "time_to_threshold": m.time_to_threshold(steps, scores, config.threshold),
             "transfer_ratio": m.transfer_ratio(auc, scratch_auc),
@@ -135,7 +146,7 @@ def transfer_metrics(config: ExperimentConfig, by_curve: dict) -> dict[Key, dict
 
 def study_metrics(config: ExperimentConfig, rows: Sequence[dict[str, Any]]) -> dict[Key, dict]:
     """Every per-seed metric of a study's evaluation rows: the transfer metrics on the target
-    and the source-side ones, merged per (sector, variant, source size)."""
+    and the source-side ones, merged per (resolution, variant, source size)."""
     per_seed = transfer_metrics(config, curves(rows, score_bounds(config)))
     source = source_metrics(config, source_curves(rows, source_bounds(config)))
     for key, values in source.items():
@@ -150,10 +161,10 @@ def _finite(values: Any) -> np.ndarray:
 
 
 def metric_rows(per_seed: dict[Key, dict[str, Any]]) -> list[dict[str, Any]]:
-    """``metrics.csv`` rows: variant, metric, statistic, value, sector_size, source_size."""
+    """``metrics.csv`` rows: variant, metric, statistic, value, resolution, source_size."""
     rows = []
-    for (sector, variant, n), values in per_seed.items():
-        where = {"sector_size": sector, "source_size": n}
+    for (resolution, variant, n), values in per_seed.items():
+        where = {"sector_size": resolution, "source_size": n}
         for metric in (name for name in (*METRICS, *SOURCE_METRICS) if name in values):
             data = _finite(values[metric])
             if not np.isfinite(data).all():  # an infinite transfer ratio: report the mean only
@@ -162,8 +173,8 @@ def metric_rows(per_seed: dict[Key, dict[str, Any]]) -> list[dict[str, Any]]:
                 stats = m.summarise(data)
             if isinstance(values[metric], m.TimeToThreshold):
                 stats["censored"] = int(values[metric].censored.sum())
-            baseline = (sector, baseline_name(variant), n)
-            if baseline != (sector, variant, n) and metric in per_seed.get(baseline, {}):
+            baseline = (resolution, baseline_name(variant), n)
+            if baseline != (resolution, variant, n) and metric in per_seed.get(baseline, {}):
                 other = _finite(per_seed[baseline][metric])
                 x, y = (other, data) if metric.endswith("time_to_threshold") else (data, other)
                 stats[f"p_improvement_vs_{baseline[1]}"] = m.probability_of_improvement(x, y)
@@ -185,7 +196,7 @@ def summary_markdown(
     seconds: float | None = None,
     unit_seconds: Mapping[str, Mapping[str, float]] | None = None,
 ) -> str:
-    """``summary.md``: one table row per (sector, variant, source size), metrics as
+    """``summary.md``: one table row per (resolution, variant, source size), metrics as
     ``mean [CI]``; ``seconds``: this process's wall time; ``unit_seconds``: each run's
     (``ResultsStore.unit_seconds``), summed with their compile time."""
     cells: dict[tuple, dict[str, dict[str, float]]] = defaultdict(lambda: defaultdict(dict))
@@ -197,24 +208,26 @@ def summary_markdown(
              f"{config.train.num_seeds} seeds; normalised target scores (0 = worst, 1 = optimal return); "
              f"TT threshold {config.threshold}; mean [95 % bootstrap CI].", "",
              "| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]  # fmt: skip
-    for (sector, variant, n), stats in sorted(cells.items()):
+    for (resolution, variant, n), stats in sorted(cells.items()):
         if "jumpstart" not in stats:
             continue  # a source run without its transfer
         js, tr, auc, final = (_cell(stats[k]) for k in ("jumpstart", "transfer_ratio", "auc",
                                                           "final"))  # fmt: skip
         tt = stats["time_to_threshold"]
         tt_text = _cell(tt, "{:,.0f}") + f" ({tt['censored']:.0f})"
-        lines.append(f"| {sector} | {variant} | {n} | {js} | {tt_text} | {tr} | {auc} | {final} |")
+        lines.append(
+            f"| {resolution} | {variant} | {n} | {js} | {tt_text} | {tr} | {auc} | {final} |"
+        )
     sourced = {k: v for k, v in sorted(cells.items()) if "source_auc" in v}
     if sourced:
         lines += ["", "## Source training", "",
                   f"The source runs on their own source contexts: steps to {config.threshold} "
                   "(censored: never), AUC and final normalised score; mean [95 % bootstrap CI].",
-                  "", "| sector | variant | n | steps to threshold (censored) | AUC | final |",
+                  "", "| resolution | variant | n | steps to threshold (censored) | AUC | final |",
                   "| --- | --- | --- | --- | --- | --- |"]  # fmt: skip
-        for (sector, variant, n), stats in sourced.items():
+        for (resolution, variant, n), stats in sourced.items():
             tt = stats["source_time_to_threshold"]
-            lines.append(f"| {sector} | {variant} | {n} | {_cell(tt, '{:,.0f}')} "
+            lines.append(f"| {resolution} | {variant} | {n} | {_cell(tt, '{:,.0f}')} "
                          f"({tt['censored']:.0f}) | {_cell(stats['source_auc'])} | "
                          f"{_cell(stats['source_final'])} |")  # fmt: skip
     if seconds is not None:

@@ -1,5 +1,5 @@
 """Learning curves per context (``rmgeco plot FOLDER --per-context``): one figure per
-variant, ``contexts__<variant>.png|pdf``. One row per cell of the study (sector size x
+variant, ``contexts__<variant>.png|pdf``. One row per cell of the study (resolution x
 source-set size), two panels: source training on each source context (left) and training
 on each target context after transfer (right). Each context is a thin line (the mean over
 seeds), coloured by context; the mean over contexts, which the ``curves`` figure shows, is
@@ -19,21 +19,21 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from rmgeco.experiments.plots import encoding, sector_name, sector_order
+from rmgeco.experiments.plot_encoding import encoding, resolution_name, resolution_order
 
 Row = Mapping[str, Any]
-Cell = tuple[str, int]  # (sector size, source-set size)
+Cell = tuple[str, int]  # (resolution, source-set size)
 PerContext = dict[int, dict[int, dict[int, float]]]  # context -> seed -> step -> return
 
 
 def _per_context(rows: Sequence[Row], variant: str, phase: str, context_set: str,
                  cell: Cell) -> PerContext:  # fmt: skip
     table: PerContext = defaultdict(lambda: defaultdict(dict))
-    sector, size = cell
+    resolution, size = cell
     for r in rows:
         if (r["variant"], r["phase"], r["context_set"]) != (variant, phase, context_set):
             continue
-        if sector_name(r["sector_size"]) != sector or int(r["source_size"]) != size:
+        if resolution_name(r["sector_size"]) != resolution or int(r["source_size"]) != size:
             continue
         if r["return"] is not None:
             table[int(r["context"])][int(r["seed"])][int(r["step"])] = float(r["return"])
@@ -75,15 +75,15 @@ def context_figures(rows: Sequence[Row]) -> dict[str, Figure]:
     """One figure per variant (key: the variant's name), as the module docstring says."""
     enc = encoding(rows)
     trained = [r for r in rows if r["phase"] != "scratch"]
-    cells = sorted({(sector_name(r["sector_size"]), int(r["source_size"])) for r in trained},
-                   key=lambda c: (sector_order(c[0]), c[1]))  # fmt: skip
+    cells = sorted({(resolution_name(r["sector_size"]), int(r["source_size"])) for r in trained},
+                   key=lambda c: (resolution_order(c[0]), c[1]))  # fmt: skip
     figures = {}
     for variant in enc.styles:
         fig = Figure(figsize=(11.0, 3.3 * len(cells) + 0.6), layout="constrained")
         FigureCanvasAgg(fig)
         axes = fig.subplots(len(cells), 2, squeeze=False)
         for (left, right), cell in zip(axes, cells, strict=True):
-            name = f"{enc.sectors.get(cell[0], cell[0])}, {enc.label('source_size', cell[1])}"
+            name = f"{enc.resolutions.get(cell[0], cell[0])}, {enc.label('source_size', cell[1])}"
             _panel(left, _per_context(rows, variant, "source", "source", cell),
                    f"{name}: source training, per source context")  # fmt: skip
             _panel(right, _per_context(rows, variant, "transfer", "target", cell),

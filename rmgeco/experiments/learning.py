@@ -3,7 +3,7 @@ curves (no transfer), the way the reward-machine literature reports Office resul
 
 :class:`LearningStudy` (the ``office-crm`` preset: tabular Q-learning plain, +RS, +CRM,
 +CRM+RS on Office t1-t4 in turn, 60 seeds, 100,000 steps, gamma 0.9). Each variant is one unit
-of a results store (``source/<variant>/<sector>/n=<contexts>``: all seeds at once), so an
+of a results store (``source/<variant>/<resolution>/n=<contexts>``: all seeds at once), so an
 interrupted study resumes. The score of one greedy evaluation of one context is its average
 reward per step divided by the optimal policy's (return / length over optimal return /
 optimal length; 0 when the episode is not rewarded); a seed's score at a step is the mean
@@ -27,18 +27,18 @@ from typing import Annotated, Any
 import numpy as np
 import tyro
 
-from rmgeco.agents.config import QLearningConfig
-from rmgeco.agents.mods import mod_fields, variant_name
-from rmgeco.agents.runner import Runner
-from rmgeco.agents.setup import make_setup
-from rmgeco.agents.train_config import TrainConfig
+from rmgeco.algorithms.qlearning import QLearningConfig
 from rmgeco.core.contexts import ContextSet
+from rmgeco.core.registry import get_context_space
 from rmgeco.core.task import parse_resolution
-from rmgeco.experiments.config import sector_label
 from rmgeco.experiments.executors import StudyProgress
-from rmgeco.experiments.protocol import Unit, store_rows
 from rmgeco.experiments.store import ResultsStore
-from rmgeco.registry import get_context_space
+from rmgeco.experiments.study_config import resolution_label
+from rmgeco.experiments.units import Unit, store_rows
+from rmgeco.training.mods import mod_fields, variant_name
+from rmgeco.training.runner import Runner
+from rmgeco.training.setup import make_setup
+from rmgeco.training.train_config import TrainConfig
 
 PERCENTILES = (25, 50, 75)
 OFFICE_PROTOCOL = TrainConfig(
@@ -64,7 +64,7 @@ class LearningStudy:
     """Contexts trained on (office tasks: t1-t4)."""
     context_seed: int = 0
     """Seed of the context draw."""
-    sector_size: str = "1"
+    resolution: str = "1"
     """RM resolution."""
     variants: tuple[str, ...] = ("plain", "RS", "CRM", "CRM+RS")
     """Modification sets, each 'plain' or names joined by '+'."""
@@ -92,12 +92,12 @@ class LearningStudy:
         """The contexts every variant trains (and is evaluated) on."""
         return get_context_space(self.context_space).sample(
             self.setting, self.num_contexts, 0, self.context_seed,
-            parse_resolution(self.sector_size),
+            parse_resolution(self.resolution),
         )  # fmt: skip
 
     def units(self) -> list[Unit]:
         """One unit per variant."""
-        return [Unit("source", variant_name(v), self.sector_size, self.num_contexts)
+        return [Unit("source", variant_name(v), self.resolution, self.num_contexts)
                 for v in self.variants]  # fmt: skip
 
     def to_dict(self) -> dict[str, Any]:
@@ -190,7 +190,7 @@ def run_learning_study(
     contexts = study.contexts()
     rates = optimal_rates(contexts)
     store = ResultsStore.open(out, study.to_dict(), seeds=list(range(study.train.num_seeds)),
-                              context_sets={sector_label(study.sector_size): contexts.to_json()},
+                              context_sets={resolution_label(study.resolution): contexts.to_json()},
                               resume=resume)  # fmt: skip
     began = time.perf_counter()
     units = study.units()

@@ -7,7 +7,8 @@ old folder the flat form these options would have had then, when they can be wri
 (a DQN preset, the GNN and schedule fields the old form had) and equal it, so the old study
 resumes; otherwise a :class:`StoreError` that says what differs. A new-style manifest made
 before a field was added lacks it: the identity leaves out such fields while they are at
-their defaults (:func:`without_new_defaults`), so that study resumes too.
+their defaults (:func:`without_new_defaults`), so that study resumes too; one made before a
+field was renamed (``sector_sizes``, now ``resolutions``) is opened under the old name.
 """
 
 from __future__ import annotations
@@ -17,10 +18,10 @@ import json
 from pathlib import Path
 from typing import Any
 
-from rmgeco.agents.config import DEFAULT, OFFICE, PAPER
-from rmgeco.agents.train_config import TrainConfig
-from rmgeco.experiments.config import ExperimentConfig
+from rmgeco.algorithms.dqn import DEFAULT, OFFICE, PAPER
 from rmgeco.experiments.store import MANIFEST, StoreError, canonical_json
+from rmgeco.experiments.study_config import RENAMED, ExperimentConfig
+from rmgeco.training.train_config import TrainConfig
 
 _OLD_PRESETS = {"default": DEFAULT, "paper": PAPER, "office": OFFICE}
 
@@ -37,8 +38,11 @@ def flat_form(config: ExperimentConfig) -> dict[str, Any] | None:
     )  # fmt: skip
     if preset is None or train != old_train:
         return None
+    if config.task_options:
+        return None
     data = {f.name: getattr(config, f.name) for f in dataclasses.fields(config)}
-    del data["train"]
+    del data["train"], data["task_options"], data["resolutions"]
+    data |= {"context_space": config.space_name, "sector_sizes": config.resolution_names}
     data |= {
         "seeds": train.num_seeds, "seed": train.seed, "source_steps": train.total_steps,
         "eval_interval": train.eval_interval, "eval_episodes": train.eval_episodes,
@@ -58,7 +62,11 @@ def study_identity(config: ExperimentConfig, folder: Path) -> dict[str, Any]:
     if not isinstance(stored, dict):
         return config.to_dict()
     if "train" in stored:
-        return without_new_defaults(config.to_dict(), stored, defaults_like(config))
+        new = config.to_dict()
+        for old, name in RENAMED.items():  # a manifest written before the field was renamed
+            if old in stored and name not in stored:
+                new[old] = new.pop(name)
+        return without_new_defaults(new, stored, defaults_like(config))
     flat = flat_form(config)
     same = flat is not None and canonical_json(flat) == canonical_json(stored)
     if not same:

@@ -4,8 +4,8 @@
 Curves: one row per value of the row axis, source training on the source contexts (left) and
 training on the target after transfer (right, with the from-scratch baseline as thin lines);
 the mean over seeds of the mean return over contexts, with a 95 % percentile-bootstrap band
-over seeds. Encoding: colour by sector size when there are several, else by source-set size
-(the row axis is the other one), or by variant for an ablation (one sector size, one
+over seeds. Encoding: colour by resolution when there are several, else by source-set size
+(the row axis is the other one), or by variant for an ablation (one resolution, one
 source-set size, more than two variants: one row); solid lines with GECO (or GECOUPT), dotted
 without. Metrics: jumpstart, time to threshold and transfer ratio from ``metrics.csv``, mean
 with its CI. A learning study (``office-crm``) gets its percentile curves instead,
@@ -18,10 +18,8 @@ from __future__ import annotations
 import io
 import json
 import os
-import re
 from collections import defaultdict
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -33,124 +31,17 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from rmgeco.atomic import write_bytes_atomic
+from rmgeco.experiments.context_plots import context_figures
 from rmgeco.experiments.learning_plot import is_learning_metrics, learning_figure
+from rmgeco.experiments.plot_encoding import (
+    CHART,
+    Encoding,
+    Row,
+    encoding,
+    is_geco,
+    resolution_name,
+)
 from rmgeco.experiments.store import EVALS, MANIFEST, METRICS, read_table, unit_file_name
-
-Row = Mapping[str, Any]
-SECTOR_COLOURS = {"whole": "tab:green", "2x2": "tab:blue", "1x1": "tab:red"}  # paper: 3/6/18
-PALETTE = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown",
-           "tab:pink", "tab:olive", "tab:cyan", "tab:gray")  # fmt: skip
-CHART = (("jumpstart", "jumpstart (normalised score)"), ("time_to_threshold", "time to threshold (steps)"),
-         ("transfer_ratio", "transfer ratio"))  # fmt: skip
-_GRID = re.compile(r"([0-9]+)(?:x\1)?")
-
-
-def is_geco(variant: str) -> bool:
-    """Whether a variant uses GECO (or GECOUPT): drawn solid; the others dotted."""
-    return "GECO" in variant.upper()
-
-
-def sector_name(value: Any) -> str:
-    """A sector size's one spelling: ``2``, ``"2"`` and ``"2x2"`` are ``"2x2"``."""
-    text = "" if value is None else str(value)
-    grid = _GRID.fullmatch(text)
-    return f"{grid[1]}x{grid[1]}" if grid else text
-
-
-def sector_order(sector: str) -> tuple[int, float, str]:
-    """Coarse to fine: the whole map, then sectors by decreasing size, then anything else."""
-    if sector == "whole":
-        return (0, 0.0, sector)
-    grid = _GRID.fullmatch(sector)
-    return (1, -float(grid[1]), sector) if grid else (2, 0.0, sector)
-
-
-@dataclass(frozen=True)
-class Encoding:
-    """Which axis is coloured, which makes the rows, and each value's colour and label."""
-
-    colour_axis: str  # "sector_size", "source_size" or "variant"
-    row_axis: str
-    rows: list[Any]  # sector sizes, source sizes, or (source size, sector) pairs
-    colours: dict[Any, str]
-    labels: dict[Any, str]  # legend labels of the colours
-    styles: dict[str, Any]  # variant -> matplotlib line style
-    sectors: dict[str, str]  # sector size -> its name
-
-    def label(self, axis: str, value: Any) -> str:
-        """A row title: a sector size's name, ``5 source contexts``, or both."""
-        if axis == "sector_size":
-            return self.sectors.get(value, str(value))
-        if axis == "source_size":
-            return f"{value} source context{'' if value == 1 else 's'}"
-        size, sector = value
-        return f"{self.sectors.get(sector, str(sector))}, {self.label('source_size', size)}"
-
-    def lines(self, row: Any) -> list[Curve]:
-        """The curves of one row: one per colour and variant, or one per variant when the
-        variants are coloured."""
-        if self.colour_axis == "variant":
-            size, sector = row
-            return [Curve(v, size, sector, self.colours[v], self.styles[v], v)
-                    for v in self.styles]  # fmt: skip
-        curves = []
-        for colour in self.colours:
-            both = {self.row_axis: row, self.colour_axis: colour}
-            size, sector = int(both["source_size"]), both["sector_size"]
-            curves += [Curve(v, size, sector, self.colours[colour], self.styles[v],
-                             f"{v}, {self.labels[colour]}") for v in self.styles]  # fmt: skip
-        return curves
-
-
-@dataclass(frozen=True)
-class Curve:
-    """One line of a panel: which runs, and how it is drawn."""
-
-    variant: str
-    source_size: int
-    sector: str
-    colour: str
-    style: Any
-    label: str
-
-
-def _sector_label(sector: str, states: Mapping[str, int]) -> str:
-    """``sector 2x2``, or ``2x2 sectors (6 states)`` when the RM's state count is known."""
-    if sector in states:
-        grid = "whole map" if sector == "whole" else f"{sector} sectors"
-        return f"{grid} ({states[sector]} states)"
-    return f"sector {sector}"
-
-
-def encoding(rows: Sequence[Row], colour_by: str | None = None) -> Encoding:
-    """The encoding of evaluation rows (see the module docstring); ``colour_by``
-    (``"sector_size"``, ``"source_size"`` or ``"variant"``) overrides the automatic choice. An optional
-    ``rm_states`` column (the RM's state count) names sector sizes by their state counts."""
-    if colour_by not in (None, "sector_size", "source_size", "variant"):
-        raise ValueError(f"colour_by is 'sector_size', 'source_size' or 'variant', not "
-                         f"{colour_by!r}")  # fmt: skip
-    trained = [r for r in rows if r["phase"] != "scratch"] or list(rows)
-    sectors = sorted({sector_name(r["sector_size"]) for r in trained}, key=sector_order)
-    sizes = sorted({int(r["source_size"]) for r in trained if r["source_size"]})
-    states = {sector_name(r["sector_size"]): int(r["rm_states"]) for r in rows
-              if r.get("rm_states") is not None}  # fmt: skip
-    variants = sorted({str(r["variant"]) for r in rows}, key=lambda v: (is_geco(v), v))
-    solid, dotted = iter(("-", "--") * 9), iter((":", (0, (1, 4)), "-.") * 9)
-    styles: dict[str, Any] = {v: next(solid if is_geco(v) else dotted) for v in variants}
-    names = {s: _sector_label(s, states) for s in sectors}
-    if colour_by is None and len(sectors) == 1 and len(sizes) <= 1 and len(variants) > 2:
-        colour_by = "variant"  # an ablation: one cell, many variants
-    if colour_by == "variant":
-        colours = {v: PALETTE[i % len(PALETTE)] for i, v in enumerate(variants)}
-        cells = [(n, s) for s in sectors for n in sizes or [0]]
-        return Encoding("variant", "cell", cells, colours, {v: v for v in variants}, styles, names)
-    if (colour_by or ("sector_size" if len(sectors) > 1 else "source_size")) == "sector_size":
-        free = [c for c in PALETTE if c not in SECTOR_COLOURS.values()]
-        colours = {s: SECTOR_COLOURS.get(s) or free.pop(0) for s in sectors}
-        return Encoding("sector_size", "source_size", sizes, colours, names, styles, names)
-    by_size = {n: PALETTE[i % len(PALETTE)] for i, n in enumerate(sizes)}
-    labels = {n: f"n = {n}" for n in sizes}
-    return Encoding("source_size", "sector_size", sectors, by_size, labels, styles, names)
 
 
 def mean_band(
@@ -170,14 +61,20 @@ Index = dict[tuple[str, str, str, int, str], dict[int, dict[int, list[float]]]]
 
 
 def _index(rows: Sequence[Row]) -> Index:
-    """(phase, context_set, variant, source_size, sector) -> seed -> step -> returns; scratch
+    """(phase, context_set, variant, source_size, resolution) -> seed -> step -> returns; scratch
     rows are filed under source size 0, as they are shared by every source size."""
     index: Index = defaultdict(lambda: defaultdict(lambda: defaultdict(list)))
     for r in rows:
         if r["return"] is None:
             continue
         size = 0 if r["phase"] == "scratch" else int(r["source_size"])
-        key = (r["phase"], r["context_set"], str(r["variant"]), size, sector_name(r["sector_size"]))
+        key = (
+            r["phase"],
+            r["context_set"],
+            str(r["variant"]),
+            size,
+            resolution_name(r["sector_size"]),
+        )
         index[key][int(r["seed"])][int(r["step"])].append(float(r["return"]))
     return index
 
@@ -208,10 +105,10 @@ def _pale(colour: str) -> Any:
 
 
 def _scratch_lines(enc: Encoding, row: Any) -> list[tuple[str, str, Any]]:
-    """(variant, sector, colour) of the from-scratch baselines drawn in one row."""
+    """(variant, resolution, colour) of the from-scratch baselines drawn in one row."""
     if enc.colour_axis == "variant":
         return [(v, row[1], _pale(c)) for v, c in enc.colours.items()]
-    if enc.colour_axis == "sector_size":
+    if enc.colour_axis == "resolution":
         return [(v, s, _pale(c)) for s, c in enc.colours.items() for v in enc.styles]
     return [(v, row, "grey") for v in enc.styles]
 
@@ -227,14 +124,14 @@ def curves_figure(rows: Sequence[Row], colour_by: str | None = None) -> Figure:
         left.set_title(f"{title}: source training, source contexts", fontsize=10)
         right.set_title(f"{title}: after transfer, target context", fontsize=10)
         for line in enc.lines(row):
-            v, size, sector = line.variant, line.source_size, line.sector
-            _draw(left, index.get(("source", "source", v, size, sector)), line.colour,
+            v, size, resolution = line.variant, line.source_size, line.resolution
+            _draw(left, index.get(("source", "source", v, size, resolution)), line.colour,
                   line.style, line.label)  # fmt: skip
-            _draw(right, index.get(("transfer", "target", v, size, sector)), line.colour,
+            _draw(right, index.get(("transfer", "target", v, size, resolution)), line.colour,
                   line.style, line.label)  # fmt: skip
-        for v, sector, grey in _scratch_lines(enc, row):
-            _draw(right, index.get(("scratch", "target", v, 0, sector)), grey, enc.styles[v],
-                  f"scratch: {v}, {enc.sectors[sector]}", band=False, width=0.9)  # fmt: skip
+        for v, resolution, grey in _scratch_lines(enc, row):
+            _draw(right, index.get(("scratch", "target", v, 0, resolution)), grey, enc.styles[v],
+                  f"scratch: {v}, {enc.resolutions[resolution]}", band=False, width=0.9)  # fmt: skip
         for ax in (left, right):
             ax.set_xlabel("environment steps")
             ax.set_ylabel("average return")
@@ -261,7 +158,7 @@ def metrics_figure(
     stats: dict[tuple[str, str, str, int], dict[str, float]] = defaultdict(dict)
     for r in rows:
         size = int(r.get("source_size") or 0)
-        key = (r["metric"], str(r["variant"]), sector_name(r.get("sector_size")), size)
+        key = (r["metric"], str(r["variant"]), resolution_name(r.get("sector_size")), size)
         stats[key][r["statistic"]] = float(r["value"]) if r["value"] is not None else np.nan
     width = 0.8 / max(len(enc.lines(enc.rows[0])) if enc.rows else 1, 1)
     markers = {v: "os^Dv"[i % 5] for i, v in enumerate(enc.styles)}
@@ -274,7 +171,7 @@ def metrics_figure(
             lines = enc.lines(row)
             for j, line in enumerate(lines):
                 v, c = line.variant, line.colour
-                s = stats.get((metric, v, line.sector, line.source_size), {})
+                s = stats.get((metric, v, line.resolution, line.source_size), {})
                 x, m = g + (j - (len(lines) - 1) / 2) * width, s.get("mean", np.nan)
                 if not np.isfinite(m):
                     skipped += bool(s)
@@ -357,8 +254,6 @@ def plot_store(
         if metrics is not None:
             figures["metrics"] = metrics_figure(metrics, evals, colour_by)
         if per_context:
-            from rmgeco.experiments.context_plots import context_figures  # it imports this module
-
             for variant, fig in context_figures(evals).items():
                 figures[f"contexts__{unit_file_name(variant)}"] = fig
     target.mkdir(parents=True, exist_ok=True)

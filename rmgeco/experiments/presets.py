@@ -7,7 +7,7 @@ without RS and CRM, no transfer) and ``smoke``.
 
 Each preset is an :class:`ExperimentConfig`; ``quick`` gives a version that runs in minutes
 on a 2-core CPU: fewer seeds and steps, and for the grids of fig3-like presets two of the
-three sector sizes and the smallest and largest source sets (every preset's distinct shapes
+three resolutions and the smallest and largest source sets (every preset's distinct shapes
 compile once per run, about 5-15 s each, which dominates short runs). Any field can still be
 overridden from the command line (``rmgeco reproduce fig3 --quick --num-seeds 8``).
 """
@@ -17,15 +17,15 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
-from rmgeco.agents.config import OFFICE
-from rmgeco.agents.train_config import TrainConfig
-from rmgeco.experiments.config import ExperimentConfig
+from rmgeco.algorithms.dqn import OFFICE
 from rmgeco.experiments.learning import LearningStudy
+from rmgeco.experiments.study_config import ExperimentConfig
+from rmgeco.training.train_config import TrainConfig
 
 Study = ExperimentConfig | LearningStudy
 
 _FIG3 = ExperimentConfig(
-    name="fig3", setting="gn", context_space="obstacles", sector_sizes=("whole", "2", "1"),
+    name="fig3", setting="gn", context_space="obstacles", resolutions=("whole", "2", "1"),
     variants=("AS+RS", "AS+RS+GECO"), source_sizes=(1, 5, 10), target_steps=30_000,
     # Evaluations every 250 steps for the first 5,000 of every run (a target is learnt from
     # scratch in about 10,000), then every 2,500: TT resolves to 250 steps where it falls.
@@ -59,7 +59,7 @@ PRESETS: dict[str, Study] = {
         _FIG3,
         name="fig6",
         context_space="changing-entities",
-        sector_sizes=("whole", "2", "1"),  # the paper's panels a-c: 3-, 6-, 18-state RMs
+        resolutions=("whole", "2", "1"),  # the paper's panels a-c: 3-, 6-, 18-state RMs
         variants=("plain", "GECO"),
         source_sizes=(1, 2, 5, 10),
         train=_train(_FIG3, num_seeds=5),
@@ -70,7 +70,7 @@ PRESETS: dict[str, Study] = {
         _FIG3,
         name="fig7-ablation",
         context_space="fixed-entities",
-        sector_sizes=("1",),
+        resolutions=("1",),
         source_sizes=(10,),
         variants=FIG7_ABLATION,
         train=_train(_FIG3, num_seeds=10, total_steps=120_000),
@@ -81,7 +81,7 @@ PRESETS: dict[str, Study] = {
             name=f"settings-{setting}",
             setting=setting,
             context_space="changing-entities",
-            sector_sizes=("whole",),
+            resolutions=("whole",),
             source_sizes=(5,),
             target_steps=50_000,
             train=_train(_FIG3, num_seeds=5, total_steps=100_000),
@@ -93,7 +93,7 @@ PRESETS: dict[str, Study] = {
             name=f"office-{space}",
             setting="office",
             context_space=space,
-            sector_sizes=("1",),
+            resolutions=("1",),
             variants=("AS+RS", "AS+RS+GECO"),
             source_sizes=sizes,
             target_steps=50_000,
@@ -112,7 +112,7 @@ PRESETS: dict[str, Study] = {
         name="smoke",
         setting="gn",
         context_space="obstacles",
-        sector_sizes=("whole",),
+        resolutions=("whole",),
         variants=("AS+RS", "AS+RS+GECO"),
         source_sizes=(1, 2),
         target_steps=500,
@@ -130,13 +130,13 @@ def quick(config: Study) -> Study:
             config.train, num_seeds=min(config.train.num_seeds, 8),
             total_steps=min(config.train.total_steps, 20_000)))  # fmt: skip
     sizes = sorted(set(config.source_sizes))
-    sectors = config.sector_sizes
+    resolutions = config.resolution_names
     train = config.train
     return dataclasses.replace(
         config,
         target_steps=min(config.target_steps, 10_000),
         source_sizes=tuple(dict.fromkeys([sizes[0], sizes[-1]])),
-        sector_sizes=tuple(dict.fromkeys([sectors[0], sectors[-1]])),
+        resolutions=tuple(dict.fromkeys([resolutions[0], resolutions[-1]])),
         train=_train(config, num_seeds=min(train.num_seeds, 4),
                 total_steps=min(train.total_steps, 20_000),
                 eval_interval=min(train.eval_interval, 2_500),

@@ -1,8 +1,8 @@
 """A study's compiled programs, shared by its runs.
 
-Every run of a study builds a :class:`rmgeco.agents.runner.Runner`: a training program
-(:class:`~rmgeco.agents.train.Trainer`) and an evaluation program
-(:class:`~rmgeco.agents.evaluate.Evaluator`). Runs whose configuration is the same up to the
+Every run of a study builds a :class:`rmgeco.training.runner.Runner`: a training program
+(:class:`~rmgeco.training.train.Trainer`) and an evaluation program
+(:class:`~rmgeco.training.evaluate.Evaluator`). Runs whose configuration is the same up to the
 loop's fields, with the same network and arrays of the same shapes, trace the same programs:
 :class:`Programs` keeps each one built and moves it onto the next such run's arrays
 (``Trainer.on``, ``Evaluator.on``), so it is traced and compiled once. In a transfer study
@@ -18,19 +18,19 @@ from collections.abc import Callable, Hashable
 from dataclasses import dataclass, field
 from typing import TypeVar
 
-from rmgeco.agents.evaluate import Evaluator
-from rmgeco.agents.runner import LOOP_FIELDS, Runner
-from rmgeco.agents.setup import ContextArrays, Setup
-from rmgeco.agents.train import Trainer
-from rmgeco.agents.train_config import TrainConfig
+from rmgeco.training.evaluate import Evaluator
+from rmgeco.training.runner import LOOP_FIELDS, Runner
+from rmgeco.training.setup import ContextArrays, Setup
+from rmgeco.training.train import Trainer
+from rmgeco.training.train_config import TrainConfig
 
 P = TypeVar("P", Trainer, Evaluator)
 
 
 def program_key(setup: Setup, where: Hashable) -> tuple[Hashable, ...]:
     """What two runs' programs must share beside their arrays' shapes: the config up to the
-    loop's fields, the networks, the RM width, and ``where`` (e.g. the sector size: a study's
-    runs of one sector size have one task)."""
+    loop's fields, the networks, the RM width, and ``where`` (e.g. the resolution: a study's
+    runs of one resolution have one task)."""
     defaults = TrainConfig()
     config = dataclasses.replace(setup.config, **{f: getattr(defaults, f) for f in LOOP_FIELDS})
     return (config, setup.network, setup.encoder, setup.num_rm_states, where)

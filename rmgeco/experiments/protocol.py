@@ -1,6 +1,6 @@
 """The transfer protocol (the paper's Appendix B): source training, transfer, scratch baseline.
 
-For every sector size and variant of an :class:`ExperimentConfig`:
+For every resolution and variant of an :class:`ExperimentConfig`:
 
 - ``scratch``: a fresh agent trained on the target contexts (the baseline);
 - for every source-set size ``n``: ``source``, a fresh agent trained on ``n`` source
@@ -9,7 +9,7 @@ For every sector size and variant of an :class:`ExperimentConfig`:
   (evaluated on the target and the sources). Seed ``i`` of a transfer starts from seed ``i``
   of its source run. Epsilon restarts and the replay buffer starts empty unless configured.
 
-Each run is a work unit of the results store (``store.py``): its evaluation rows (phase-local
+Each run is a work unit (:mod:`rmgeco.experiments.units`) of the results store (``store.py``): its evaluation rows (phase-local
 steps; ``context_set`` says which contexts an evaluation ran on) and, for source runs, the
 weights the transfer loads, saved together and marked done last. :func:`run_experiment`
 skips done units, so an interrupted experiment resumes where it stopped and ends with the
@@ -18,210 +18,14 @@ same results as an uninterrupted one (every run is a pure function of its seeds)
 
 from __future__ import annotations
 
-import dataclasses
-import time
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
-import jax
-import jax.numpy as jnp
-
-from rmgeco.agents import checkpoint
-from rmgeco.agents.runner import Results, Runner
-from rmgeco.agents.setup import Shapes, make_setup, run_shapes
-from rmgeco.agents.start import StartFrom
-from rmgeco.agents.tensorboard import write_events
-from rmgeco.agents.train import pad_seeds, run_seeds, seed_keys
-from rmgeco.core.contexts import ContextSet
-from rmgeco.core.task import parse_resolution
-from rmgeco.experiments.config import ExperimentConfig, sector_label
+from rmgeco.experiments.executor_options import ExecutorOptions
 from rmgeco.experiments.executors import Executor, LocalExecutor, StudyProgress
-from rmgeco.experiments.programs import Programs
 from rmgeco.experiments.store import ResultsStore
-from rmgeco.registry import get_context_space
-
-PHASES = ("source", "transfer", "scratch")
-_SWAP = {"source": "target", "target": "source"}
-
-
-@dataclass(frozen=True)
-class Unit:
-    """One training run of the experiment."""
-
-    phase: str
-    variant: str
-    sector_size: str
-    source_size: int
-    """Source contexts the run (or its transfer's source) used; 0 for scratch."""
-
-    @property
-    def name(self) -> str:
-        """The store's unit name, e.g. ``source/AS+RS+GECO/1x1/n=5``."""
-        return f"{self.phase}/{self.variant}/{sector_label(self.sector_size)}/n={self.source_size}"
-
-    def source(self) -> Unit:
-        """The source run a transfer starts from."""
-        return dataclasses.replace(self, phase="source")
-
-
-def plan(config: ExperimentConfig) -> list[Unit]:
-    """Every unit in running order (a transfer right after its source)."""
-    units = []
-    for sector in config.sector_sizes:
-        for variant in config.all_variants():
-            units.append(Unit("scratch", variant, sector, 0))
-            for n in config.source_sizes:
-                units += [Unit("source", variant, sector, n), Unit("transfer", variant, sector, n)]
-    return units
-
-
-def context_set(config: ExperimentConfig, sector_size: str, num_source: int) -> ContextSet:
-    """The contexts of one source size; the targets are the same for every size and sector
-    size (drawn first from the same seed)."""
-    return get_context_space(config.context_space).sample(
-        config.setting, num_source, config.num_target, config.context_seed,
-        parse_resolution(sector_size),
-    )  # fmt: skip
-
-
-def on_target(contexts: ContextSet) -> ContextSet:
-    """The same set with source and target swapped: training on it trains on the target."""
-    return dataclasses.replace(contexts, source=contexts.target, target=contexts.source)
-
-
-def store_rows(unit: Unit, results: Results, swapped: bool) -> list[dict[str, Any]]:
-    """A run's evaluation rows in the store's columns."""
-    rows = []
-    for row in results.eval_rows:
-        which = _SWAP[row["set"]] if swapped else row["set"]
-        rows.append({
-            "phase": unit.phase, "variant": unit.variant, "source_size": unit.source_size,
-            "sector_size": sector_label(unit.sector_size), "seed": row["seed"],
-            "step": row["step"], "context_set": which, "context": row["context"],
-            "return": row["return"], "success": row["success"], "length": row["length"],
-        })  # fmt: skip
-    return rows
-
-
-def unit_contexts(config: ExperimentConfig, unit: Unit) -> ContextSet:
-    """The context set a unit trains on (its source set, or the target for the target
-    phases) and is evaluated on (both sets)."""
-    contexts = context_set(config, unit.sector_size, max(unit.source_size, 1))
-    return contexts if unit.phase == "source" else on_target(contexts)
-
-
-def _eval_sets(contexts: ContextSet) -> tuple[str, ...]:
-    return ("source", "target") if contexts.target else ("source",)
-
-
-def study_shapes(config: ExperimentConfig, units: Sequence[Unit]) -> dict[str, Shapes]:
-    """Per sector size, the largest :class:`Shapes` of its units' reward machines: every
-    unit of one sector size is padded to them (exactly: results do not change), so units
-    with as many contexts have arrays of the same shapes and share programs
-    (:mod:`rmgeco.experiments.programs`)."""
-    shapes: dict[str, Shapes] = {}
-    for unit in units:
-        contexts = unit_contexts(config, unit)
-        train_config = config.train_config(unit.variant, unit.phase)
-        names = [n for n in _eval_sets(contexts) if contexts.contexts(n)]  # type: ignore[arg-type]
-        own = run_shapes(train_config, {n: contexts.machines(n) for n in {"source", *names}})  # type: ignore[arg-type]
-        known = shapes.get(unit.sector_size)
-        shapes[unit.sector_size] = own if known is None else known.union(own)
-    return shapes
-
-
-def _runner(
-    config: ExperimentConfig, unit: Unit, contexts: ContextSet, shapes: Shapes | None,
-    programs: Programs | None,
-) -> tuple[Runner, Any]:  # fmt: skip
-    """The unit's runner, with programs of earlier units where they fit (``programs``)."""
-    train_config = config.train_config(unit.variant, unit.phase)
-    setup, arrays, eval_sets = make_setup(train_config, contexts, _eval_sets(contexts), shapes)
-    if programs is None:
-        return Runner(setup, arrays, eval_sets), train_config
-    return programs.runner(setup, arrays, eval_sets, unit.sector_size), train_config
-
-
-def _like(runner: Runner, seeds: int, part: Callable[[Any], Any]) -> Any:
-    """Zeros shaped like ``part`` of ``seeds`` runs' state (the template to load into)."""
-    keys = pad_seeds(seed_keys(runner.setup.config), run_seeds(seeds))
-    shapes = part(jax.eval_shape(runner.trainer.init, keys))
-    return jax.tree.map(lambda s: jnp.zeros((seeds, *s.shape[1:]), s.dtype), shapes)
-
-
-def run_unit(
-    config: ExperimentConfig, store: ResultsStore, unit: Unit, events: Path | None = None,
-    shapes: Shapes | None = None, programs: Programs | None = None,
-) -> dict[str, float]:  # fmt: skip
-    """Train one unit and save its rows (and a source's weights) to the store; with
-    ``events``, also its TensorBoard event files in ``events/<unit>/seed_<i>``; padded to
-    ``shapes`` (:func:`study_shapes`) where given, with the compiled ``programs`` of
-    earlier units where they fit. Returns the seconds saved with it (wall, compile)."""
-    began = time.perf_counter()
-    contexts = unit_contexts(config, unit)
-    if unit.phase == "source":
-        runner, train_config = _runner(config, unit, contexts, shapes, programs)
-        results = runner.run(train_config)
-        _events(events, unit, results, swapped=False)
-        params_of = runner.setup.algorithm.params
-        weights = (results.best_params if config.transfer_from == "best"
-                   else _final(results, params_of))  # fmt: skip
-        blobs = {"params": checkpoint.to_bytes(weights)}
-        if config.carry_buffer:
-            buffer = jax.tree.map(
-                lambda leaf: leaf[: config.train.num_seeds], _buffer(results.state)
-            )
-            blobs["buffer"] = checkpoint.to_bytes(buffer)
-        seconds = _seconds(began, results)
-        store.save_unit(unit.name, store_rows(unit, results, False), extra_files=blobs,
-                        seconds=seconds)  # fmt: skip
-        return seconds
-    runner, train_config = _runner(config, unit, contexts, shapes, programs)
-    start = None
-    if unit.phase == "transfer":
-        source = unit.source().name
-        params_of = runner.setup.algorithm.params
-        like = _like(runner, config.train.num_seeds, lambda state: params_of(state.agent))
-        params = checkpoint.from_bytes(like, store.load_blob(source, "params"))
-        buffer = None
-        if config.carry_buffer:
-            like = _like(runner, config.train.num_seeds, _buffer)
-            buffer = checkpoint.from_bytes(like, store.load_blob(source, "buffer"))
-        start = StartFrom(params, buffer)
-    results = runner.run(train_config, start=start)
-    _events(events, unit, results, swapped=True)
-    seconds = _seconds(began, results)
-    store.save_unit(unit.name, store_rows(unit, results, True), seconds=seconds)
-    return seconds
-
-
-def _seconds(began: float, results: Results) -> dict[str, float]:
-    """A unit's wall time and the part of it spent compiling (tracing, lowering, XLA
-    compilation or reading the compile cache)."""
-    return {"wall": time.perf_counter() - began, "compile": results.timings["compile_seconds"]}
-
-
-def _events(events: Path | None, unit: Unit, results: Results, swapped: bool) -> None:
-    """A unit's TensorBoard files, its context sets named as in the store."""
-    if events is None:
-        return
-    names = {"source": "target", "target": "source"} if swapped else {}
-    rows = [{**r, "set": names.get(r["set"], r["set"])} for r in results.eval_rows]
-    write_events(events / unit.name.replace("/", "__"), results.train_rows, rows)
-
-
-def _buffer(state: Any) -> Any:
-    buffer = getattr(state.agent, "buffer", None)
-    if buffer is None:
-        raise ValueError("carry_buffer needs an algorithm with a replay buffer (dqn)")
-    return buffer
-
-
-def _final(results: Results, params_of: Callable[[Any], Any]) -> Any:
-    n = results.config.num_seeds
-    return jax.tree.map(lambda leaf: leaf[:n], params_of(results.state.agent))
+from rmgeco.experiments.study_config import ExperimentConfig
+from rmgeco.experiments.units import plan, study_shapes
 
 
 def run_experiment(
@@ -240,3 +44,13 @@ def run_experiment(
     executor = LocalExecutor() if executor is None else executor
     executor.run(config, store, todo, shapes, events, StudyProgress(len(todo), report))
     store.write_evals()
+
+
+def make_executor(options: ExecutorOptions) -> Executor:
+    """The executor ``options`` name (ray: connected or started now, see
+    :class:`~rmgeco.experiments.ray_executor.RayExecutor`)."""
+    if options.executor == "local":
+        return LocalExecutor()
+    from rmgeco.experiments.ray_executor import RayExecutor  # the ray extra, imported on use
+
+    return RayExecutor.start(options)

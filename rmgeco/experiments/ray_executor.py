@@ -2,7 +2,7 @@
 
 Each unit is one task reserving ``unit_cpus`` / ``unit_gpus``; a transfer takes its source's
 task as an argument, so Ray starts it once the source has saved its weights; scratch and
-source runs are independent. A task runs :func:`~rmgeco.experiments.protocol.run_unit` in a
+source runs are independent. A task runs :func:`~rmgeco.experiments.units.run_unit` in a
 worker and writes the unit into the store itself (atomically, marker last), so the store
 must be on a path every worker sees (this machine's disk for a local cluster; a shared file
 system on a cluster). Weights go through the store's blobs, not Ray's object store.
@@ -34,12 +34,13 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from rmgeco.agents.setup import Shapes
-from rmgeco.experiments.config import ExperimentConfig
-from rmgeco.experiments.executors import ExecutorOptions, StudyProgress
+from rmgeco.experiments.executor_options import ExecutorOptions
+from rmgeco.experiments.executors import StudyProgress
 from rmgeco.experiments.programs import Programs
-from rmgeco.experiments.protocol import Unit, run_unit
 from rmgeco.experiments.store import ResultsStore
+from rmgeco.experiments.study_config import ExperimentConfig
+from rmgeco.experiments.units import Unit, run_unit
+from rmgeco.training.setup import Shapes
 
 _WORKER_PROGRAMS = Programs()
 """In a worker process: the programs its units built, reused by its next units."""
@@ -119,7 +120,7 @@ class RayExecutor:
         for unit in units:
             source = refs.get(unit.source().name) if unit.phase == "transfer" else None
             after = () if source is None else (source,)
-            refs[unit.name] = task.remote(config, folder, unit, shapes[unit.sector_size], where,
+            refs[unit.name] = task.remote(config, folder, unit, shapes[unit.resolution], where,
                                           *after)  # fmt: skip
         pending = {ref: name for name, ref in refs.items()}
         try:

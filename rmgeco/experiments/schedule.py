@@ -14,7 +14,7 @@ import heapq
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
-from rmgeco.experiments.protocol import Unit
+from rmgeco.experiments.units import Unit
 
 
 @dataclass(frozen=True)

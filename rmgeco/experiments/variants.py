@@ -2,7 +2,7 @@
 
 A variant name is ``MODS[@READOUT][,KEY=VALUE]...``:
 
-- ``MODS``: modifications joined by ``+`` (:mod:`rmgeco.agents.mods`), or ``plain``;
+- ``MODS``: modifications joined by ``+`` (:mod:`rmgeco.training.mods`), or ``plain``;
 - ``READOUT``: ``current``, ``mean`` or ``both`` (which RM-state embedding GECO appends);
 - ``KEY=VALUE``: the GNN of this variant, where it differs from the study's: ``layer``
   (``gat``, ``gatv2``, ``gine``), ``depth``, ``hidden``, ``heads`` (positive integers).
@@ -18,8 +18,8 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any, get_args
 
-from rmgeco.agents.mods import mod_fields, parse_mods
-from rmgeco.agents.train_config import GNNLayer, Readout
+from rmgeco.training.mods import mod_fields, parse_mods
+from rmgeco.training.train_config import GNNLayer, Readout
 
 READOUTS: tuple[str, ...] = get_args(Readout)
 LAYERS: tuple[str, ...] = get_args(GNNLayer)

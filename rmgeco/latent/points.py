@@ -23,14 +23,14 @@ from typing import Any
 import jax
 import numpy as np
 
-from rmgeco.agents import dqn
-from rmgeco.agents.evaluate import concatenate, horizon, visit_set
-from rmgeco.agents.runner import EVAL_STREAM
-from rmgeco.agents.seeds import seed_keys
-from rmgeco.agents.setup import encode_bank
+from rmgeco.algorithms.inputs import Inputs
 from rmgeco.latent.trained import TrainedRun
 from rmgeco.nn.networks import PENULTIMATE, QNetwork
 from rmgeco.rm.shaping import potentials
+from rmgeco.training.evaluate import concatenate, horizon, visit_set
+from rmgeco.training.runner import EVAL_STREAM
+from rmgeco.training.seeds import seed_keys
+from rmgeco.training.setup import encode_bank
 
 NONE = "-"
 """A label with no true proposition, a visited state outside every sector."""
@@ -61,7 +61,7 @@ def gnn_points(run: TrainedRun) -> Points | None:
     return Points(np.asarray(vectors, np.float32), rows)
 
 
-def penultimate(network: QNetwork, q_params: Any, inputs: dqn.Inputs) -> jax.Array:
+def penultimate(network: QNetwork, q_params: Any, inputs: Inputs) -> jax.Array:
     """The Q-network's last hidden activations ``[..., H]`` for ``inputs``."""
     _, state = network.apply(q_params, inputs.obs, inputs.abstract_state, inputs.embedding,
                              mutable=["intermediates"])  # fmt: skip

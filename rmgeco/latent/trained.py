@@ -16,15 +16,16 @@ import jax
 import numpy as np
 from flax import serialization
 
-from rmgeco.agents.checkpoint import CHECKPOINT
-from rmgeco.agents.dqn import Params
-from rmgeco.agents.setup import ContextArrays, Setup, make_setup
-from rmgeco.agents.train_config import TrainConfig
-from rmgeco.commands.run_folder import CONTEXTS_FILE, RUN_FILE
+from rmgeco.algorithms.inputs import Params
+from rmgeco.core.context_sets import load_context_set
 from rmgeco.core.contexts import ContextSet
-from rmgeco.experiments.config import ExperimentConfig
-from rmgeco.experiments.protocol import context_set, plan
+from rmgeco.experiments.run_folder import CONTEXTS_FILE, RUN_FILE
 from rmgeco.experiments.store import MANIFEST, ResultsStore
+from rmgeco.experiments.study_config import ExperimentConfig
+from rmgeco.experiments.units import context_set, plan
+from rmgeco.training.checkpoint import CHECKPOINT
+from rmgeco.training.setup import ContextArrays, Setup, make_setup
+from rmgeco.training.train_config import TrainConfig
 
 CHECKPOINT_FOLDER = "checkpoint"
 """Where ``rmgeco train`` keeps its checkpoint inside ``--out``."""
@@ -70,7 +71,7 @@ def _train_run(folder: Path, seed: int) -> TrainedRun:
     _check_seed(seed, config)
     saved = serialization.msgpack_restore((folder / CHECKPOINT_FOLDER / CHECKPOINT).read_bytes())
     best_step = int(np.asarray(saved["early"]["best_step"])[seed])
-    contexts = ContextSet.load(folder / CONTEXTS_FILE)
+    contexts = load_context_set(folder / CONTEXTS_FILE)
     return _trained(folder, config, contexts, saved["best"], seed, best_step)
 
 
@@ -101,7 +102,7 @@ def _study_unit(folder: Path, name: str, seed: int) -> TrainedRun:
     else:  # the run keeps the first evaluation of the highest mean source return
         means = [np.mean(by_step[s]) for s in steps]
         step = steps[int(np.argmax(means))]
-    contexts = context_set(config, unit.sector_size, unit.source_size)
+    contexts = context_set(config, unit.resolution, unit.source_size)
     saved = serialization.msgpack_restore(store.load_blob(unit.name, "params"))
     return _trained(folder, train_config, contexts, saved, seed, step)
 

@@ -6,14 +6,15 @@ import dataclasses
 
 import pytest
 
-from rmgeco import registry
-from rmgeco.agents.setup import make_setup
-from rmgeco.agents.train_config import TrainConfig
+from rmgeco.core import registry
 from rmgeco.core.checks import ProtocolError, check_contexts, check_task
-from rmgeco.core.contexts import Context, make_set
+from rmgeco.core.context import Context
+from rmgeco.core.context_sets import make_set
 from rmgeco.core.domain import Domain
 from rmgeco.envs.office.task import OfficeTask
 from rmgeco.rm.machine import RewardMachine
+from rmgeco.training.setup import make_setup
+from rmgeco.training.train_config import TrainConfig
 
 
 @dataclasses.dataclass(frozen=True, eq=False)

@@ -14,10 +14,10 @@ from typing import Any
 import pytest
 
 from rmgeco.core import context_file
-from rmgeco.core import contexts as contexts_module
-from rmgeco.core.context_file import KEYS, MAX_DEPTH
-from rmgeco.core.contexts import ContextSet, ContextSetError
-from rmgeco.registry import get_context_space
+from rmgeco.core import context_sets as contexts_module
+from rmgeco.core.context_file import KEYS, MAX_DEPTH, ContextSetError
+from rmgeco.core.context_sets import context_set_from_json, load_context_set
+from rmgeco.core.registry import get_context_space
 
 
 @functools.cache
@@ -31,7 +31,7 @@ def _tree(space: str = "fixed-entities", setting: str = "pd") -> dict[str, Any]:
 
 def _message(text: str, name: str = "sets/x.json") -> str:
     with pytest.raises(ContextSetError) as info:
-        ContextSet.from_json(text, name=name)
+        context_set_from_json(text, name=name)
     message = str(info.value)
     assert message.startswith(f"{name}: "), message
     assert "\n" not in message  # one line for the CLI
@@ -47,8 +47,8 @@ def _changed(change: Callable[[dict[str, Any]], Any], **where: str) -> str:
 def test_valid_sets_load_and_round_trip() -> None:
     for space, setting in [("fixed-entities", "pd"), ("obstacles", "gn"), ("tasks", "office")]:
         text = _valid(space, setting)
-        assert ContextSet.from_json(text).to_json() == text
-        assert ContextSet.from_json(text.encode()).to_json() == text
+        assert context_set_from_json(text).to_json() == text
+        assert context_set_from_json(text.encode()).to_json() == text
 
 
 @pytest.mark.parametrize(
@@ -86,7 +86,7 @@ def test_non_finite_numbers_are_refused_at_their_place(literal: str, fragment: s
 
 def test_the_strings_inf_are_the_formats_infinity() -> None:
     text = _valid("fixed-entities", "pd").replace('"max_steps": 150', '"max_steps": "inf"')
-    loaded = ContextSet.from_json(text)
+    loaded = context_set_from_json(text)
     assert loaded.env_options["max_steps"] == float("inf") and loaded.to_json() == text
 
 
@@ -110,10 +110,9 @@ def test_an_unknown_key_and_a_wrong_format_are_named() -> None:
         ("space", "", "the context space's name"),
         ("setting", ["pd"], "a registered task: gn, ap, pd, pdfc, office"),
         ("setting", "taxi", "a registered task"),
-        ("sector_size", 0, 'a positive int (cells per sector side), null or "whole"'),
-        ("sector_size", True, "a positive int"),
-        ("sector_size", 1.0, "a positive int"),
-        ("sector_size", "big", "a positive int"),
+        ("resolution", 0, "null, a string or a positive int, as the task reads it"),
+        ("resolution", True, "null, a string or a positive int"),
+        ("resolution", 1.0, "null, a string or a positive int"),
         ("seed", -1, "an int >= 0"),
         ("seed", "0", "an int >= 0"),
         ("seed", False, "an int >= 0"),
@@ -151,7 +150,8 @@ def test_a_description_that_is_not_an_object_is_named() -> None:
          "source[0]: pd context: unknown key(s) 'colour'"),
         (lambda d: d["source"][0].update(has_standby_action=True),
          "source[0]: context {'passenger_start_cells'"),
-        (lambda d: d.update(sector_size=10**6), "sector_size: 1000000; allowed: 1 to 100"),
+        (lambda d: d.update(resolution=10**6), "resolution: 1000000; allowed: 1 to 100 cells"),
+        (lambda d: d.update(resolution="big"), "resolution: 'big'; give a sector side in cells"),
     ],
 )  # fmt: skip
 def test_options_and_descriptions_the_task_refuses_are_named(change, fragment: str) -> None:
@@ -165,23 +165,23 @@ def test_office_sets_are_checked_too() -> None:
     assert "source[0].task: " not in message and "unknown Office task ['t1']" in message
     message = _message(_changed(lambda d: d["env_options"].update(max_steps=0.5), **where))
     assert "env_options.max_steps: 0.5; give a positive number of steps" in message
-    message = _message(_changed(lambda d: d.update(sector_size=2), **where))
-    assert "sector_size: office: sector size 2" in message
+    message = _message(_changed(lambda d: d.update(resolution=2), **where))
+    assert "resolution: 2; allowed: 1 (office's machines have one resolution)" in message
 
 
 def test_load_names_the_file(tmp_path: Path) -> None:
     missing = tmp_path / "none.json"
     with pytest.raises(OSError, match=re.escape(str(missing))):
-        ContextSet.load(missing)
+        load_context_set(missing)
     with pytest.raises(OSError, match=re.escape(str(tmp_path))):
-        ContextSet.load(tmp_path)  # a folder
+        load_context_set(tmp_path)  # a folder
     bad = tmp_path / "bad.json"
     bad.write_bytes(b"\xff\xfe{")
     with pytest.raises(ContextSetError, match=re.escape(f"{bad}: (file): not UTF-8 text")):
-        ContextSet.load(bad)
+        load_context_set(bad)
     bad.write_text(_changed(lambda d: d.pop("seed")))
     with pytest.raises(ContextSetError, match="^" + re.escape(f"{bad}: seed: missing")):
-        ContextSet.load(bad)
+        load_context_set(bad)
 
 
 def test_texts_beyond_the_size_limit_are_refused(tmp_path: Path, monkeypatch) -> None:
@@ -192,9 +192,17 @@ def test_texts_beyond_the_size_limit_are_refused(tmp_path: Path, monkeypatch) ->
     path.write_text(text)
     monkeypatch.setattr(contexts_module, "MAX_TEXT_CHARS", 10)
     with pytest.raises(ContextSetError, match=re.escape(f"{path}: (file): ") + ".* at most 10 "):
-        ContextSet.load(path)
+        load_context_set(path)
 
 
 def test_the_error_is_a_value_error_and_from_json_refuses_non_text() -> None:
     assert issubclass(ContextSetError, ValueError)
     assert "(text): a int; give the JSON text" in _message(3)  # type: ignore[arg-type]
+
+
+def test_a_file_written_with_the_old_resolution_key_loads_as_the_same_set() -> None:
+    text = _valid("fixed-entities", "pd")
+    data = json.loads(text)
+    data["sector_size"] = data.pop("resolution")
+    old = context_set_from_json(json.dumps(data))
+    assert old.resolution == data["sector_size"] and old.to_json() == text

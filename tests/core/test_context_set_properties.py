@@ -12,8 +12,9 @@ from typing import Any
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from rmgeco.core.contexts import ContextSet, ContextSetError
-from rmgeco.registry import get_context_space
+from rmgeco.core.context_file import ContextSetError
+from rmgeco.core.context_sets import context_set_from_json
+from rmgeco.core.registry import get_context_space
 
 # Generous deadline (a slow shared machine); modest example counts keep the file short.
 PROPERTY = settings(deadline=2000, max_examples=60, suppress_health_check=[HealthCheck.too_slow])
@@ -46,12 +47,12 @@ def valid_text(index: int) -> str:
 def _loads_or_refuses(text: str | bytes) -> None:
     """The property: a ContextSet that round trips, or ContextSetError; nothing else."""
     try:
-        loaded = ContextSet.from_json(text)
+        loaded = context_set_from_json(text)
     except ContextSetError as error:
         assert str(error) and "\n" not in str(error)
         return
     once = loaded.to_json()
-    assert ContextSet.from_json(once).to_json() == once
+    assert context_set_from_json(once).to_json() == once
 
 
 def _places(tree: Any, path: tuple = ()) -> list[tuple]:
@@ -105,7 +106,7 @@ def test_any_json_loads_or_raises_context_set_error(value: Any) -> None:
 
 
 @PROPERTY
-@given(st.dictionaries(st.sampled_from(["format", "space", "setting", "sector_size", "seed",
+@given(st.dictionaries(st.sampled_from(["format", "space", "setting", "resolution", "seed",
                                         "options", "env_options", "source", "target"]),
                        json_values, max_size=9))  # fmt: skip
 def test_objects_with_the_formats_keys_load_or_raise(data: dict[str, Any]) -> None:
@@ -126,6 +127,6 @@ def test_sampled_sets_round_trip_exactly(where, seed: int, num_source: int, num_
     if space == "tasks":
         num_source, num_target = min(num_source, 2), min(num_target, 2)
     text = get_context_space(space).sample(setting, num_source, num_target, seed=seed).to_json()
-    loaded = ContextSet.from_json(text)
+    loaded = context_set_from_json(text)
     assert loaded.to_json() == text
-    assert ContextSet.from_json(loaded.to_json()).to_json() == text
+    assert context_set_from_json(loaded.to_json()).to_json() == text

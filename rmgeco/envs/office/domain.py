@@ -1,6 +1,6 @@
 """Office's registration: its task and its two context spaces."""
 
-from rmgeco.core.domain import Domain
+from rmgeco.core.domain import Domain, TaskDefaults
 from rmgeco.envs.office.spaces import OfficeObjectsSpace, OfficeTasksSpace
 from rmgeco.envs.office.task import office_task
 
@@ -9,4 +9,5 @@ DOMAIN = Domain(
     summary="the Office domain of the reward-machine literature: tasks t1-t4",
     tasks={"office": office_task},
     context_spaces={space.name: space for space in (OfficeTasksSpace(), OfficeObjectsSpace())},
+    defaults={"office": TaskDefaults("tasks", ("1",))},
 )

@@ -7,7 +7,6 @@ import reprlib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
-import flax.struct
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -22,6 +21,7 @@ from rmgeco.envs.office.grid import (
     WIDTH,
 )
 from rmgeco.envs.office.render import render_ansi, render_rgb
+from rmgeco.envs.office.state import OfficeParams, OfficeState
 
 NO_OBJECT = -1
 """``object_grid`` entry of a cell without an object."""
@@ -49,24 +49,6 @@ def check_max_steps(max_steps: object) -> int:
             f"{MAX_STEPS}"
         )
     return int(max_steps)
-
-
-class OfficeParams(flax.struct.PyTreeNode):
-    """One context of the Office world (a batch of contexts has a leading axis on each leaf)."""
-
-    object_grid: jax.Array
-    """int32[WIDTH, HEIGHT]: index into ``PROPOSITIONS`` of the object on each cell, or -1."""
-    max_steps: jax.Array
-    """int32 scalar: the step at which an episode is truncated."""
-
-
-class OfficeState(flax.struct.PyTreeNode):
-    """Where the agent is and how many steps the episode has taken."""
-
-    position: jax.Array
-    """int32[2]: the agent's cell (x, y)."""
-    time: jax.Array
-    """int32 scalar: steps taken since the reset."""
 
 
 def _cell(letter: str, cell: object) -> tuple[int, int]:

@@ -12,7 +12,7 @@ import jax.numpy as jnp
 import numpy as np
 from gymnasium import spaces
 
-from rmgeco.env.bridge import RENDER_FPS, RENDER_MODES, ParamsKey, check_render_mode
+from rmgeco.envs.adapter_support import RENDER_FPS, RENDER_MODES, ParamsKey, check_render_mode
 from rmgeco.envs.office.env import Cell, Office, OfficeParams, OfficeState, make_office
 from rmgeco.envs.office.grid import HEIGHT, PROPOSITIONS, WIDTH
 

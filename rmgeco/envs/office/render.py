@@ -5,16 +5,12 @@ Both draw y = 8 at the top, as the map is usually shown (y grows upward).
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from rmgeco.envs.office.grid import BLOCKED, DOWN, HEIGHT, LEFT, PROPOSITIONS, RIGHT, UP, WIDTH
-
-if TYPE_CHECKING:
-    from rmgeco.envs.office.env import OfficeParams, OfficeState
+from rmgeco.envs.office.state import OfficeParams, OfficeState
 
 CELL_PIXELS = 16
 FLOOR, GRID, WALL, AGENT = (235, 235, 235), (210, 210, 210), (40, 40, 40), (220, 40, 40)

@@ -18,7 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from rmgeco.core.contexts import ContextSet, make_set
+from rmgeco.core.context_sets import make_set
+from rmgeco.core.contexts import ContextSet
 from rmgeco.core.sampling import (
     Candidates,
     Description,
@@ -54,7 +55,7 @@ class _OfficeSpace:
 
     def sample(
         self, setting: str, num_source: int, num_target: int = 1, seed: int = 0,
-        sector_size: Resolution = 1, **options: Any,
+        resolution: Resolution = 1, **options: Any,
     ) -> ContextSet:  # fmt: skip
         """Draw the targets, then the sources, distinct, from ``seed`` (module docstring)."""
         if setting != "office":
@@ -67,10 +68,10 @@ class _OfficeSpace:
         recorded, needed = dict(options), num_source + num_target
         draws = max_draws(options.pop("max_draws", None), needed)
         options = self.defaults() | options
-        task = office_task(options, sector_size)  # names a bad option before drawing
+        task = office_task(options, resolution)  # names a bad option before drawing
         candidates = self.candidates(task, int(options.get("max_steps", 1000)))
         found = draw_distinct(np.random.default_rng(seed), candidates, needed, draws, self.name)
-        return make_set(self.name, setting, sector_size, int(seed), recorded, options,
+        return make_set(self.name, setting, resolution, int(seed), recorded, options,
                         found[num_target:], found[:num_target])  # fmt: skip
 
     def defaults(self) -> dict[str, Any]:

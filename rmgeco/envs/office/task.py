@@ -25,7 +25,7 @@ from typing import Any, Literal
 import jax
 import numpy as np
 
-from rmgeco.core.contexts import Context
+from rmgeco.core.context import Context
 from rmgeco.core.task import Resolution, ReturnBounds
 from rmgeco.envs.office.env import (
     NO_OBJECT,
@@ -159,6 +159,6 @@ class OfficeTask:
 def office_task(options: Mapping[str, Any], resolution: Resolution) -> OfficeTask:
     """The :class:`rmgeco.core.task.TaskFactory` of ``office``: one RM resolution only (1)."""
     if resolution != 1:
-        raise ValueError(f"office: sector size {resolution!r}; Office machines have one "
-                         "resolution, give 1")  # fmt: skip
+        raise ValueError(f"resolution: {resolution!r}; allowed: 1 (office's machines have one "
+                         "resolution)")  # fmt: skip
     return OfficeTask(dict(options))

@@ -10,8 +10,8 @@ import jax.numpy as jnp
 
 from rmgeco.bench.env_bench import ResetOnDone
 from rmgeco.cli import main
+from rmgeco.commands.play import OFFICE_KEY_ACTIONS, PlayConfig, action_for, play, play_office
 from rmgeco.envs.office import make_office
-from rmgeco.play import OFFICE_KEY_ACTIONS, PlayConfig, action_for, play, play_office
 
 KEYS = {0: "w", 1: "d", 2: "s", 3: "a"}
 # From the start to the coffee at (3, 6), then the office at (4, 4).

@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rmgeco.core.contexts import ContextSet
+from rmgeco.core.context_sets import load_context_set
+from rmgeco.core.registry import get_context_space
 from rmgeco.envs.office.grid import DEFAULT_OBJECTS, PROPOSITIONS, START
 from rmgeco.envs.office.task import optimal_steps
-from rmgeco.registry import get_context_space
 
 
 def test_tasks_draws_distinct_tasks_targets_first():
@@ -49,7 +49,7 @@ def test_objects_draws_feasible_maps_with_fixed_marks_and_plants():
 def test_office_sets_round_trip_through_json(tmp_path):
     contexts = get_context_space("objects").sample("office", 2, 1, seed=1, task="t1")
     contexts.save(tmp_path / "contexts.json")
-    loaded = ContextSet.load(tmp_path / "contexts.json")
+    loaded = load_context_set(tmp_path / "contexts.json")
     assert loaded.to_json() == contexts.to_json()
     assert loaded.task.name == "office" and loaded.source[0].machine == contexts.source[0].machine
     for a, b in zip(loaded.source, contexts.source, strict=True):

@@ -8,14 +8,14 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from rmgeco.agents.episodes import new_episode, rm_transition, task_reward_of
-from rmgeco.agents.setup import make_setup
-from rmgeco.agents.train_config import TrainConfig
-from rmgeco.core.contexts import make_set
+from rmgeco.core.context_sets import make_set
+from rmgeco.core.registry import make_task
 from rmgeco.envs.office.env import office_params
 from rmgeco.envs.office.grid import DEFAULT_OBJECTS, PROPOSITIONS
 from rmgeco.envs.office.task import OfficeTask, optimal_steps, task_machine
-from rmgeco.registry import make_task
+from rmgeco.training.episodes import new_episode, rm_transition, task_reward_of
+from rmgeco.training.setup import make_setup
+from rmgeco.training.train_config import TrainConfig
 
 UP, RIGHT, DOWN, LEFT = range(4)
 # t1 by hand, 15 steps: (2,1) up (2,2) left (1,2) up (1,3) right (2,3) up (2,4) up (2,5) left
@@ -114,7 +114,7 @@ def test_the_factory_names_bad_options_tasks_and_resolutions():
         ValueError, match=r"unknown option.*'walls'.*allowed: max_steps, objects, task"
     ):
         make_task("office", {"walls": 1}, 1)
-    with pytest.raises(ValueError, match="sector size 2"):
+    with pytest.raises(ValueError, match="resolution: 2; allowed: 1"):
         make_task("office", {}, 2)
     with pytest.raises(ValueError, match=r"unknown key.*'colour'"):
         make_task("office", {}, 1).context({"colour": "red"})

@@ -1,0 +1,49 @@
+"""The paper's modifications by name (AS, RS, GECO, GECOUPT), CRM, and the TrainConfig fields
+they set.
+
+``AS``: the abstract state appended to the observation; ``RS``: learning from the shaped RM
+reward; ``GECO``: the GNN embedding of the RM appended, trained with the Q-network;
+``GECOUPT``: GECO with the GNN kept fixed (the paper's name for its pretrained variant);
+``CRM``: counterfactual experiences of every RM state (``rmgeco.training.counterfactual``).
+A variant's name is its modifications joined by ``+`` in this order, or ``plain``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from typing import Any
+
+MODS = ("AS", "RS", "GECO", "GECOUPT", "CRM")
+_FIELDS: dict[str, dict[str, bool]] = {
+    "AS": {"abstract_state": True},
+    "RS": {"reward_shaping": True},
+    "GECO": {"geco": True},
+    "GECOUPT": {"geco": True, "geco_frozen": True},
+    "CRM": {"counterfactual": True},
+}
+
+
+def parse_mods(mods: str | Iterable[str]) -> tuple[str, ...]:
+    """Modifications from names (``["AS", "RS"]``) or a variant name (``"AS+RS"``,
+    ``"plain"``), case-insensitive, in canonical order; ValueError for unknown names."""
+    names = mods.split("+") if isinstance(mods, str) else list(mods)
+    upper = {name.strip().upper() for name in names if name.strip()} - {"PLAIN"}
+    unknown = sorted(upper - set(MODS))
+    if unknown:
+        raise ValueError(f"unknown modifications {unknown}; allowed: {', '.join(MODS)}")
+    if {"GECO", "GECOUPT"} <= upper:
+        raise ValueError("GECO and GECOUPT exclude each other (GECOUPT is GECO, frozen)")
+    return tuple(name for name in MODS if name in upper)
+
+
+def mod_fields(mods: str | Iterable[str]) -> dict[str, Any]:
+    """The TrainConfig fields the modifications set (pass to ``dataclasses.replace``)."""
+    fields: dict[str, Any] = {}
+    for name in parse_mods(mods):
+        fields |= _FIELDS[name]
+    return fields
+
+
+def variant_name(mods: str | Iterable[str]) -> str:
+    """``"AS+RS+GECO"``, or ``"plain"`` without modifications."""
+    return "+".join(parse_mods(mods)) or "plain"

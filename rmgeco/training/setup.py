@@ -1,0 +1,298 @@
+"""The setup of a run, resolved from a :class:`TrainConfig` and a context set.
+
+:func:`make_setup` turns a config and a :class:`rmgeco.core.contexts.ContextSet` into a
+:class:`Setup` (the task: env, labels, success; the networks: static) and
+:class:`ContextArrays` (params, compiled RMs, potentials, graphs: arrays), padded alike for
+every context set of the run. :func:`agent_inputs` builds what the Q-network reads;
+:func:`encode_bank` runs the GNN over a set's RM bank. Nothing here knows an environment:
+the task (`rmgeco.core.task.Task`) does.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import flax.linen as nn
+import jax
+import jax.numpy as jnp
+import numpy as np
+from flax import struct
+
+from rmgeco.algorithms import make_algorithm, spec_of
+from rmgeco.algorithms.inputs import Inputs
+from rmgeco.algorithms.protocol import Algorithm, NetworkSpec
+from rmgeco.core.checks import check_contexts
+from rmgeco.core.contexts import ContextSet
+from rmgeco.core.environment import Environment
+from rmgeco.core.task import Task
+from rmgeco.nn.dense_edges import DenseGraph, to_dense
+from rmgeco.nn.gnn import RMEncoder
+from rmgeco.nn.readout import gather_readout
+from rmgeco.rm.compiled import CompiledRM, machine_sizes, make_bank
+from rmgeco.rm.graph import EDGE_SHAPED_REWARD, NODE_PROPOSITIONS, RMGraph, stack_graphs, to_graph
+from rmgeco.rm.machine import RewardMachine
+from rmgeco.rm.shaping import potentials
+from rmgeco.training.train_config import TrainConfig
+
+
+class ContextArrays(struct.PyTreeNode):
+    """A context set as arrays: context i runs in ``params[i]`` under reward machine i.
+
+    Every set of a run is padded to the same RM sizes, so one network reads them all."""
+
+    params: Any
+    """Batched env params, leading axis the contexts."""
+    rm: CompiledRM
+    """The contexts' reward machines, compiled and stacked (``[C, U, ...]``)."""
+    potentials: jax.Array
+    """float32[C, U]: shaping potentials phi (value iteration at ``shaping_gamma``)."""
+    graphs: RMGraph | DenseGraph | None
+    """The machines' graphs stacked (``[C, N = U, ...]``) for the GNN (a DenseGraph for the
+    dense backend); None without GECO."""
+    siblings: jax.Array | None = None
+    """int32[C, M]: the contexts sharing each context's env params (CRM's tasks of one
+    world, :func:`siblings`); None without CRM."""
+
+    @property
+    def num_contexts(self) -> int:
+        return int(self.potentials.shape[0])
+
+
+@dataclass(frozen=True, eq=False)
+class Setup:
+    """The static parts of a run: config, task (env, labels, success), algorithm, networks."""
+
+    config: TrainConfig
+    task: Task
+    algorithm: Algorithm
+    network: nn.Module
+    encoder: RMEncoder | None
+    num_rm_states: int
+    """U: RM states after padding (the width of the 'rm_state' abstract state)."""
+
+    @property
+    def env(self) -> Environment:
+        """The task's environment."""
+        return self.task.env
+
+
+MachineSet = tuple[Sequence[RewardMachine], Any]
+
+
+def _graph(config: TrainConfig, machine: RewardMachine, alphabet: tuple[str, ...]) -> RMGraph:
+    graph = to_graph(machine, config.shaping_gamma, propositions=alphabet)
+    if config.gnn_features == "all":
+        return graph
+    # The paper's graph: node features = the state's propositions, edge feature = the
+    # shaped RM reward alone.
+    return dataclasses.replace(
+        graph,
+        node_features=graph.node_features[:, NODE_PROPOSITIONS:],
+        edge_features=graph.edge_features[:, EDGE_SHAPED_REWARD : EDGE_SHAPED_REWARD + 1],
+    )
+
+
+@dataclass(frozen=True)
+class Shapes:
+    """The sizes a run's reward machines and graphs are padded to. A study raises every
+    run of one resolution to its largest edge, term and graph-edge counts
+    (:func:`rmgeco.experiments.units.study_shapes`, :meth:`within`), so runs with as many
+    contexts trace the same programs and share them."""
+
+    states: int
+    edges: int
+    terms: int
+    graph_edges: int
+    slots: int
+    """Parallel-edge slots of the dense GNN backend (1 for the others)."""
+
+    def union(self, other: Shapes) -> Shapes:
+        """The larger of each size."""
+        return Shapes(*(max(a, b) for a, b in zip(dataclasses.astuple(self),
+                                                    dataclasses.astuple(other), strict=True)))  # fmt: skip
+
+    def within(self, study: Shapes) -> Shapes:
+        """These sizes with the edges, terms and graph edges raised to ``study``'s: the
+        padding that changes no result. Padded edges and terms never hold (boolean
+        ops) and the dense GNN's grid is built from the real edges on the host. States and
+        slots stay: more of them would change the GNN's sums in the last bits."""
+        return dataclasses.replace(
+            self, edges=max(self.edges, study.edges), terms=max(self.terms, study.terms),
+            graph_edges=max(self.graph_edges, study.graph_edges),
+        )  # fmt: skip
+
+
+def _graphs(
+    config: TrainConfig, sets: Mapping[str, Sequence[RewardMachine]]
+) -> dict[str, list[RMGraph]]:
+    machines = [m for ms in sets.values() for m in ms]
+    alphabet = machines[0].propositions
+    if any(m.propositions != alphabet for m in machines):
+        raise ValueError("every reward machine of a run needs the same propositions")
+    return {name: [_graph(config, m, alphabet) for m in ms] for name, ms in sets.items()}
+
+
+def run_shapes(config: TrainConfig, sets: Mapping[str, Sequence[RewardMachine]]) -> Shapes:
+    """The smallest :class:`Shapes` of a run on these machine sets."""
+    graphs = _graphs(config, sets)
+    machines = [m for ms in sets.values() for m in ms]
+    states, edges, terms = (max(s) for s in zip(*map(machine_sizes, machines), strict=True))
+    num_edges = max(g.num_edges for gs in graphs.values() for g in gs)
+    slots = 1
+    if config.gnn_backend == "dense":
+        stacked = [
+            stack_graphs([g.padded(states, num_edges) for g in gs]) for gs in graphs.values()
+        ]
+        slots = max(to_dense(bank).slots for bank in stacked)
+    return Shapes(states, edges, terms, num_edges, slots)
+
+
+def siblings(params: Any, num_contexts: int) -> np.ndarray:
+    """int32[C, M]: for each context, the contexts with the same env params (itself first,
+    then the others in order), padded with -1 to the largest such group."""
+    leaves = [np.asarray(leaf).reshape(num_contexts, -1) for leaf in jax.tree.leaves(params)]
+    rows = np.concatenate(leaves, axis=1) if leaves else np.zeros((num_contexts, 0))
+    groups = [
+        [c] + [o for o in range(num_contexts) if o != c and np.array_equal(rows[c], rows[o])]
+        for c in range(num_contexts)
+    ]
+    width = max(len(group) for group in groups)
+    table = np.full((num_contexts, width), -1, np.int32)
+    for c, group in enumerate(groups):
+        table[c, : len(group)] = group
+    return table
+
+
+def context_arrays(
+    config: TrainConfig, sets: Mapping[str, MachineSet], shapes: Shapes | None = None
+) -> dict[str, ContextArrays]:
+    """Each named (machines, batched params) set as :class:`ContextArrays`, padded alike:
+    to the machines' own largest sizes, or to ``shapes`` (which must hold them)."""
+    machines = {name: ms for name, (ms, _) in sets.items()}
+    if shapes is None:
+        shapes = run_shapes(config, machines)
+    states, edges, terms = shapes.states, shapes.edges, shapes.terms
+    graphs = _graphs(config, machines)
+    stacked = {name: stack_graphs([g.padded(states, shapes.graph_edges) for g in gs])
+               for name, gs in graphs.items()}  # fmt: skip
+    banks: dict[str, RMGraph | DenseGraph] = dict(stacked)
+    if config.gnn_backend == "dense":  # one slot count for every set: one GNN program
+        banks = {name: to_dense(bank, shapes.slots) for name, bank in stacked.items()}
+    out = {}
+    for name, (ms, params) in sets.items():
+        phi = np.zeros((len(ms), states), np.float32)
+        for i, machine in enumerate(ms):
+            phi[i, : machine.num_states] = potentials(machine, config.shaping_gamma)
+        bank = banks[name]
+        out[name] = ContextArrays(
+            params=params,
+            rm=make_bank(ms, states, edges, terms).compiled,
+            potentials=jnp.asarray(phi),
+            graphs=jax.tree.map(jnp.asarray, bank) if config.geco else None,
+            siblings=jnp.asarray(siblings(params, len(ms))) if config.counterfactual else None,
+        )
+    return out
+
+
+def same_shapes(a: Any, b: Any) -> bool:
+    """Whether two pytrees have one structure and the same shapes and dtypes (so a program
+    traced for one runs the other without tracing again)."""
+    structure: Any = jax.tree.structure(a)  # PyTreeDef compares with ==; its stub does not say
+    if structure != jax.tree.structure(b):
+        return False
+    shape = lambda leaf: (jnp.shape(leaf), jnp.result_type(leaf))  # noqa: E731
+    return all(shape(x) == shape(y) for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b),
+                                                    strict=True))  # fmt: skip
+
+
+def make_encoder(config: TrainConfig) -> RMEncoder | None:
+    """The GNN of a GECO config; None without GECO."""
+    if not config.geco:
+        return None
+    return RMEncoder(
+        layer=config.gnn_layer, depth=config.gnn_depth, hidden=config.gnn_hidden,
+        heads=config.gnn_heads, dropout=config.gnn_dropout, readout=config.gnn_readout,
+        backend=config.gnn_backend, dropout_impl=config.gnn_dropout_impl,
+    )  # fmt: skip
+
+
+def make_setup(
+    config: TrainConfig,
+    contexts: ContextSet,
+    eval_sets: Sequence[str] = ("source", "target"),
+    shapes: Shapes | None = None,
+) -> tuple[Setup, ContextArrays, dict[str, ContextArrays]]:
+    """The setup of a run on ``contexts``'s source set, with the named sets (those that
+    have contexts) to evaluate on: ``(setup, training arrays, evaluation arrays by name)``;
+    padded towards ``shapes`` (a study's, :meth:`Shapes.within`) where given."""
+    names = [n for n in eval_sets if contexts.contexts(n)]  # type: ignore[arg-type]
+    sets = {n: (contexts.machines(n), contexts.params(n)) for n in {"source", *names}}  # type: ignore[arg-type]
+    task = contexts.task
+    check_contexts(task, [*contexts.source, *contexts.target])
+    check_observations(config, task)
+    own = run_shapes(config, {n: ms for n, (ms, _) in sets.items()})
+    shapes = own if shapes is None else own.within(shapes)
+    if config.gnn_backend != "dense":  # their edge lists reach the device: keep them exact
+        shapes = dataclasses.replace(shapes, graph_edges=own.graph_edges)
+    arrays = context_arrays(config, sets, shapes)
+    algorithm = make_algorithm(config.algo, config.geco_frozen)
+    num_rm_states = int(arrays["source"].potentials.shape[1])
+    spec = NetworkSpec(
+        num_actions=task.env.num_actions,
+        num_contexts=sum(a.num_contexts for a in arrays.values()),
+        num_rm_states=num_rm_states,
+        observation_sizes=getattr(task.env, "observation_sizes", None),
+    )
+    setup = Setup(
+        config=config, task=task, algorithm=algorithm, network=algorithm.make_network(spec),
+        encoder=make_encoder(config), num_rm_states=num_rm_states,
+    )  # fmt: skip
+    return setup, arrays["source"], {n: arrays[n] for n in names}
+
+
+def check_observations(config: TrainConfig, task: Task) -> None:
+    """ValueError when the algorithm needs discrete observations and the task's environment
+    declares none (an ``observation_sizes`` attribute, ``docs/new-environment.md``)."""
+    spec = spec_of(config.algo)
+    if spec.supports.discrete_observations_only and getattr(task.env, "observation_sizes",
+                                                             None) is None:  # fmt: skip
+        raise ValueError(f"{spec.name} ({spec.summary}) needs discrete observations: task "
+                         f"{task.name!r}'s environment declares none (an `observation_sizes` "
+                         "attribute; Office has one)")  # fmt: skip
+
+
+def encode_bank(
+    setup: Setup,
+    graphs: RMGraph | DenseGraph | None,
+    embed_params: Any,
+    dropout_key: jax.Array | None = None,
+) -> jax.Array:
+    """Node embeddings ``[C, N, D]`` of a set's RM graphs: one GNN pass over the whole bank.
+    Deterministic unless a ``dropout_key`` is given (updates)."""
+    assert setup.encoder is not None and graphs is not None
+    rngs = {} if dropout_key is None else {"dropout": dropout_key}
+    nodes = setup.encoder.apply(embed_params, graphs, dropout_key is None,
+                                method=RMEncoder.encode_nodes, rngs=rngs)  # fmt: skip
+    return jnp.asarray(nodes)
+
+
+def agent_inputs(
+    setup: Setup, contexts: ContextArrays, obs: Any, rm_id: jax.Array, u: jax.Array,
+    label: jax.Array | None, nodes: jax.Array | None,
+) -> Inputs:  # fmt: skip
+    """What the Q-network reads (any leading batch axes): obs, [AS], [GECO embedding rows
+    ``(rm_id, u)`` gathered from the bank's node embeddings ``nodes``]."""
+    config, abstract, embedding = setup.config, None, None
+    if config.abstract_state:
+        if config.abstract_state_kind == "labels":
+            abstract = jnp.asarray(label, jnp.float32)
+        else:
+            abstract = jax.nn.one_hot(u, setup.num_rm_states, dtype=jnp.float32)
+    if nodes is not None and contexts.graphs is not None:
+        mask = contexts.graphs.node_mask
+        embedding = gather_readout(nodes, mask, rm_id, u, config.gnn_readout)
+    rm_id, u = jnp.asarray(rm_id, jnp.int32), jnp.asarray(u, jnp.int32)
+    return Inputs(obs, abstract, embedding, rm_id, u)
