@@ -22,10 +22,12 @@ demo: $(STAMP)
 	$(BIN)/rmgeco plot runs/fig3-quick
 	@echo "pictures: runs/fig3-quick/plots/ (curves.png, metrics.png); table: runs/fig3-quick/summary.md"
 
-# Tests keep their XLA compilation cache apart from the user's; loadgroup keeps the Ray tests
-# (xdist_group "ray") on one worker, so they share one local cluster.
+# Tests share one XLA compilation cache, apart from the user's (tests/conftest.py); loadgroup
+# keeps the Ray tests (xdist_group "ray") on one worker, so they share one local cluster. Line
+# coverage of the package is reported at the end, with the slowest tests.
 test: $(STAMP)
-	RMGECO_XLA_CACHE=$(CURDIR)/.pytest_cache/xla $(BIN)/pytest -q -n 2 --dist loadgroup
+	RMGECO_XLA_CACHE=$(CURDIR)/.pytest_cache/xla $(BIN)/pytest -q -n 2 --dist loadgroup \
+		--cov=rmgeco --cov-report=term:skip-covered --durations=15
 
 lint: $(STAMP)
 	$(BIN)/ruff check rmgeco tests benchmarks examples

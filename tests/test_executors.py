@@ -19,8 +19,8 @@ from rmgeco.commands.experiment_cmd import run_study
 from rmgeco.experiments.executor_options import ExecutorOptions
 from rmgeco.experiments.executors import StudyProgress, duration
 from rmgeco.experiments.presets import PRESETS
-from rmgeco.experiments.protocol import make_executor
 from rmgeco.experiments.store import ResultsStore
+from rmgeco.experiments.transfer_protocol import make_executor
 from rmgeco.experiments.units import plan
 
 SMOKE = PRESETS["smoke"]

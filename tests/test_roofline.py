@@ -53,8 +53,15 @@ def test_matmul_peak_is_positive_and_finite():
 
 
 def test_bench_reports_the_roof_of_each_variant():
+    # DQN alone with the roof, then both algorithms without it: each program compiles once.
     config = TrainBenchConfig(
-        steps=200, chunk=200, seeds=2, num_source=2, variants=("plain",), sb3_steps=0
+        steps=200,
+        chunk=200,
+        seeds=2,
+        num_source=2,
+        variants=("plain",),
+        sb3_steps=0,
+        algos=("dqn",),
     )
     result = run_train_bench(config)
     row = result["variants"]["plain"]
@@ -64,7 +71,7 @@ def test_bench_reports_the_roof_of_each_variant():
     assert row["gflops_per_s"] == pytest.approx(row["flops_per_step"] * row["steps_per_s"] / 1e9)
     table = format_table(result)
     assert "roof steps/s" in table and "dense-matmul peak" in table
-    off = run_train_bench(dataclasses.replace(config, roofline=False))
+    off = run_train_bench(dataclasses.replace(config, roofline=False, algos=("dqn", "pqn")))
     assert "roof_steps_per_s" not in off["variants"]["plain"] and off["matmul_peak_gflops"] is None
     assert "roof steps/s" in format_table(off)  # the header stays; the cells say "-"
     pqn = off["pqn"]["plain"]

@@ -26,9 +26,9 @@ from rmgeco.experiments.executors import Executor
 from rmgeco.experiments.learning import LearningStudy, run_learning_study
 from rmgeco.experiments.legacy import study_identity
 from rmgeco.experiments.presets import PRESETS, Study, get_preset
-from rmgeco.experiments.protocol import make_executor, run_experiment
 from rmgeco.experiments.store import ResultsStore
 from rmgeco.experiments.study_config import ExperimentConfig, resolution_label
+from rmgeco.experiments.transfer_protocol import make_executor, run_experiment
 from rmgeco.experiments.units import context_set
 from rmgeco.training.tensorboard import LogFormat, check_tensorboard
 

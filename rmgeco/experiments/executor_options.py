@@ -1,5 +1,5 @@
 """Where a study's runs go: :class:`ExecutorOptions` (``--executor local|ray`` and the Ray
-options); :func:`rmgeco.experiments.protocol.make_executor` makes the executor."""
+options); :func:`rmgeco.experiments.transfer_protocol.make_executor` makes the executor."""
 
 from __future__ import annotations
 

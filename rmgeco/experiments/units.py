@@ -1,6 +1,6 @@
 """A transfer study's work units: the plan (every phase, variant, resolution and source
 size of an :class:`ExperimentConfig`), the context set of each, and running one unit into
-the results store (:func:`run_unit`). :mod:`rmgeco.experiments.protocol` runs the plan with
+the results store (:func:`run_unit`). :mod:`rmgeco.experiments.transfer_protocol` runs the plan with
 an executor."""
 
 from __future__ import annotations

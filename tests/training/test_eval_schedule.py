@@ -33,7 +33,7 @@ def test_evaluations_do_not_depend_on_the_chunk_length() -> None:
     contexts = get_context_space("obstacles").sample("gn", 2, 1, seed=0, resolution=1)
     small = dataclasses.replace(DEFAULT, buffer_size=512, batch_size=16)
     base = dict(algo=small, num_seeds=2, total_steps=384, eval_episodes=2, progress=False,
-                abstract_state=True, reward_shaping=True, geco=True)  # fmt: skip
+                abstract_state=True, reward_shaping=True, geco=True, gnn_depth=1)  # fmt: skip
     coarse = TrainConfig(**base, eval_interval=192)
     fine = TrainConfig(**base, eval_interval=96, dense_eval_steps=96, late_eval_interval=192)
 

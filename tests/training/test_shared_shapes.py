@@ -13,9 +13,9 @@ from rmgeco.algorithms.dqn import DEFAULT
 from rmgeco.envs.taxi.spaces import get_context_space
 from rmgeco.experiments.executors import LocalExecutor
 from rmgeco.experiments.programs import Programs
-from rmgeco.experiments.protocol import run_experiment
 from rmgeco.experiments.store import ResultsStore
 from rmgeco.experiments.study_config import ExperimentConfig
+from rmgeco.experiments.transfer_protocol import run_experiment
 from rmgeco.experiments.units import plan, run_unit, study_shapes, unit_contexts
 from rmgeco.training.runner import Runner
 from rmgeco.training.setup import Shapes, make_setup
@@ -24,7 +24,8 @@ from rmgeco.training.train_config import TrainConfig
 
 CONFIG = TrainConfig(algo=dataclasses.replace(DEFAULT, buffer_size=64), num_seeds=2,
                      eval_episodes=2, eval_interval=50, total_steps=100, progress=False,
-                     abstract_state=True, reward_shaping=True, geco=True)  # fmt: skip
+                     abstract_state=True, reward_shaping=True, geco=True,
+                     gnn_depth=1)  # fmt: skip
 STUDY = ExperimentConfig(name="shapes", resolutions=("1",), variants=("AS+RS+GECO",),
                          source_sizes=(1, 3), target_steps=100, train=CONFIG)  # fmt: skip
 

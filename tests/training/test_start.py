@@ -20,6 +20,7 @@ def test_a_run_started_from_the_best_agents_evaluates_as_they_did() -> None:
     contexts = get_context_space("obstacles").sample("gn", 2, 0, seed=0, resolution=None)
     config = TrainConfig(algo=dataclasses.replace(DEFAULT, buffer_size=512), num_seeds=3,
                          eval_interval=300, total_steps=900, eval_episodes=3, geco=True,
+                         gnn_depth=1, gnn_hidden=16,
                          abstract_state=True, reward_shaping=True, progress=False)  # fmt: skip
     setup, source, sets = make_setup(config, contexts, ("source",))
     runner = Runner(setup, source, sets)
