@@ -129,7 +129,7 @@ def _latent(args: list[str]) -> int:
     command = tyro.cli(
         LatentCommand, args=args, prog="rmgeco latent",
         description="Project a trained agent's GNN node embeddings and Q-network penultimate "
-        "layer (PCA, or UMAP with the umap extra) and draw them by context, RM state and sector.",
+        "layer (PCA, or UMAP with the umap extra) and draw them by context, RM state and region.",
     )  # fmt: skip
     print(run_latent(command)[1])
     return 0

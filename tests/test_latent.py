@@ -105,7 +105,7 @@ def test_visited_states_are_the_episodes_of_the_best_evaluation(geco_run: Path) 
         assert len({(r["context"], r["episode"]) for r in points.rows}) == 3 * 2  # 3 episodes each
         # Each episode starts at t = 0 in the RM's initial state given its first label.
         firsts = [row for row in points.rows if row["t"] == 0]
-        assert len(firsts) == 3 * 3 and all(row["sector"].startswith("s") for row in firsts)
+        assert len(firsts) == 3 * 3 and all(row["region"].startswith("s") for row in firsts)
 
 
 def test_node_embeddings_cover_every_state_of_every_machine(geco_run: Path) -> None:

@@ -10,7 +10,7 @@ projected with PCA (and UMAP with the ``umap`` extra). Writes to ``--out`` (defa
 - ``gnn.csv``, ``q.csv``: one row per point: what it is (set, context, RM state, ...) and
   its coordinates (``pca1``, ``pca2``, and ``umap1``, ``umap2`` with UMAP);
 - ``gnn-<method>.png|pdf``, ``q-<method>.png|pdf``: the points coloured by context, RM state
-  and (visited states) sector or label;
+  and (visited states) region or label;
 - ``latent.json``: the seed, its best step, point counts and PCA's explained variance.
 """
 
@@ -109,8 +109,8 @@ def run_latent(command: LatentCommand) -> tuple[list[Path], str]:
 def _colourings(kind: str, points: Points) -> tuple[str, ...]:
     if kind == "gnn":
         return ("context", "rm_state_name")
-    has_sectors = any(row["sector"] != NONE for row in points.rows)
-    return ("context", "rm_state_name", "sector" if has_sectors else "label")
+    has_regions = any(row["region"] != NONE for row in points.rows)
+    return ("context", "rm_state_name", "region" if has_regions else "label")
 
 
 def _title(kind: str, points: Points) -> str:

@@ -203,7 +203,7 @@ def summary_markdown(
     for row in rows:
         key = (str(row["sector_size"]), row["variant"], int(row["source_size"]))
         cells[key][row["metric"]][row["statistic"]] = row["value"]
-    head = ["sector", "variant", "n", "JS", "TT (censored)", "TR", "AUC", "final"]
+    head = ["resolution", "variant", "n", "JS", "TT (censored)", "TR", "AUC", "final"]
     lines = [f"# {config.name}: transfer metrics", "",
              f"{config.train.num_seeds} seeds; normalised target scores (0 = worst, 1 = optimal return); "
              f"TT threshold {config.threshold}; mean [95 % bootstrap CI].", "",

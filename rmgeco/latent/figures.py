@@ -14,7 +14,7 @@ from matplotlib.lines import Line2D
 
 from rmgeco.latent.projection import Projection
 
-TITLES = {"context": "context", "rm_state_name": "RM state", "sector": "sector",
+TITLES = {"context": "context", "rm_state_name": "RM state", "region": "region",
           "label": "label"}  # fmt: skip
 MAX_LEGEND = 20
 """Panels with more categories than this get a colour scale instead of a legend."""

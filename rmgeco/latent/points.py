@@ -10,13 +10,13 @@
 Rows name the context set and context, the RM state (index, name, and its shaping potential
 ``phi(u)``, :func:`rmgeco.rm.shaping.potentials`: the discounted value of reaching the
 machine's reward from ``u``; 0 in a terminal state) and, for visited
-states, the episode, the step, the true propositions (``label``) and the taxi's ``sector``
-(the true sector propositions ``s<k>`` of Multi-Taxi's tasks; ``-`` where the task has none).
+states, the episode, the step, the true propositions (``label``) and the agent's ``region``
+(the true propositions among the task's ``region_propositions``, those that say where the
+agent is: Multi-Taxi's sectors ``s<k>``; ``-`` where the task declares none, e.g. Office).
 """
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass
 from typing import Any
 
@@ -33,8 +33,7 @@ from rmgeco.training.seeds import seed_keys
 from rmgeco.training.setup import encode_bank
 
 NONE = "-"
-"""A label with no true proposition, a visited state outside every sector."""
-SECTOR_PROPOSITION = re.compile(r"s\d+")
+"""A label with no true proposition, a visited state in no declared region."""
 
 
 @dataclass(frozen=True)
@@ -104,15 +103,16 @@ def q_points(run: TrainedRun, episodes: int | None = None, max_points: int | Non
     machines = {n: run.contexts.machines(n) for n in slices}  # type: ignore[arg-type]
     gamma = setup.config.shaping_gamma
     phis = {n: [potentials(m, gamma) for m in ms] for n, ms in machines.items()}
+    regions = set(getattr(setup.task, "region_propositions", ()))
     rows = []
     for (t, context, episode), u, label in zip(where, inputs.rm_state, labels, strict=True):
         name, c = set_of[context], int(local[context])
         true = [p for p, on in zip(names, label, strict=True) if on]
-        sectors = [p for p in true if SECTOR_PROPOSITION.fullmatch(p)]
+        where_now = [p for p in true if p in regions]
         rows.append({
             "set": name, "context": c, "episode": int(episode), "t": int(t),
             "rm_state": int(u), "rm_state_name": machines[name][c].name(int(u)),
             "potential": float(phis[name][c][int(u)]),
-            "label": "&".join(true) or NONE, "sector": "&".join(sectors) or NONE,
+            "label": "&".join(true) or NONE, "region": "&".join(where_now) or NONE,
         })  # fmt: skip
     return Points(vectors.astype(np.float32), rows)

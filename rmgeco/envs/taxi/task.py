@@ -10,6 +10,7 @@ signal (``Event.OBJECTIVE``) and the exact optimum (`rmgeco.envs.taxi.optimum`).
 from __future__ import annotations
 
 import dataclasses
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
@@ -94,6 +95,12 @@ class TaxiTask:
     @property
     def name(self) -> str:
         return self.setting.name
+
+    @property
+    def region_propositions(self) -> tuple[str, ...]:
+        """The propositions that say where the taxi is: its sector ``s<k>`` (latent pictures
+        colour visited states by them)."""
+        return tuple(p for p in self.propositions if re.fullmatch(r"s\d+", p))
 
     def context(self, description: Mapping[str, Any]) -> Context:
         """The context of these env options plus ``description``: params and sector RM."""
