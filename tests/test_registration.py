@@ -232,7 +232,7 @@ def test_a_registered_algorithm_is_checked_by_what_it_supports(registered) -> No
         "small-table \\(a table\\) has none; algorithms with GECO: dqn, pqn, small-dqn",
     ):
         TrainConfig(algo=SmallTableConfig(), geco=True)
-    with pytest.raises(ValueError, match="AS needs an input it could add to .*: small-table"):
+    with pytest.raises(ValueError, match=r"AS needs an input it could add to .*: small-table"):
         TrainConfig(algo=SmallTableConfig(), abstract_state=True)
     with pytest.raises(ValueError, match="algorithm 'small-x': dqn already taken"):
         register_algorithm(AlgorithmSpec(name="small-x", summary="x", config=SmallXConfig,
