@@ -23,6 +23,13 @@ BACKENDS = ("segment", "incidence", "dense")
 TOL = {"rtol": 1e-4, "atol": 1e-5}  # float32 sums in different orders
 
 
+def scaled_tol(expected: np.ndarray) -> dict[str, float]:
+    """TOL, with the absolute part grown to the array's scale: GINE sums terms of order 1e3,
+    so an entry near 0 carries that sum's float32 rounding (1e-4 here, on some CPUs), while
+    a padding leak would move it by the order of its inputs."""
+    return {**TOL, "atol": max(TOL["atol"], 1e-6 * float(np.abs(expected).max()))}
+
+
 def chain() -> RewardMachine:
     """0 -a-> 1 -b-> 2 (terminal), reward 1 on the last edge, self-loops 0."""
     return RewardMachine.build(
@@ -395,11 +402,11 @@ def test_padding_does_not_change_real_outputs(layer: str) -> None:
         encoder = RMEncoder(layer=layer, edge_features_in="all", backend=backend, readout="both")
         params, nodes = init_apply(encoder, graph)
         padded_nodes = encode(encoder, params, padded)
-        np.testing.assert_allclose(padded_nodes[:real], nodes, **TOL)
+        np.testing.assert_allclose(padded_nodes[:real], nodes, **scaled_tol(np.asarray(nodes)))
         np.testing.assert_array_equal(padded_nodes[real:], 0.0)
-        np.testing.assert_allclose(
-            embed(encoder, params, padded, 3), embed(encoder, params, graph, 3), **TOL
-        )
+        expected = np.asarray(embed(encoder, params, graph, 3))
+        np.testing.assert_allclose(embed(encoder, params, padded, 3), expected,
+                                   **scaled_tol(expected))  # fmt: skip
 
 
 def test_backends_agree() -> None:
