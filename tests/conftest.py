@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 import pytest
 
@@ -17,3 +18,15 @@ def pytest_configure(config: pytest.Config) -> None:
         from rmgeco.compile_cache import enable_compile_cache
 
         enable_compile_cache()
+
+
+@pytest.fixture(scope="session")
+def tiny_store(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The folder of :data:`tests.tiny_study.TINY` run straight through by the local executor,
+    in this process: the reference that killed, resumed and Ray-run studies must equal."""
+    from rmgeco.commands.experiment_cmd import run_study
+    from tests.tiny_study import TINY
+
+    folder = tmp_path_factory.mktemp("tiny") / "study"
+    run_study(TINY, folder, report=lambda _: None)
+    return folder

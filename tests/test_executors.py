@@ -3,7 +3,6 @@ one (byte-identical stores, a killed worker retried, a killed driver resumed).""
 
 from __future__ import annotations
 
-import dataclasses
 import os
 import re
 import signal
@@ -18,15 +17,11 @@ import pytest
 from rmgeco.commands.experiment_cmd import run_study
 from rmgeco.experiments.executor_options import ExecutorOptions
 from rmgeco.experiments.executors import StudyProgress, duration
-from rmgeco.experiments.presets import PRESETS
 from rmgeco.experiments.store import ResultsStore
 from rmgeco.experiments.transfer_protocol import make_executor
 from rmgeco.experiments.units import plan
+from tests.tiny_study import TINY, TINY_FLAGS
 
-SMOKE = PRESETS["smoke"]
-# Plain DQN compiles fastest; two source sizes give two transfers waiting on their sources.
-TINY = dataclasses.replace(SMOKE, variants=("plain",))
-TINY_FLAGS = ["--variants", "plain"]
 XLA_FLAGS = "--xla_force_host_platform_device_count=2"
 
 
@@ -120,18 +115,14 @@ def local_cluster():
     cache), so a unit lasts long enough to be killed in the middle."""
     ray = pytest.importorskip("ray", reason="the ray extra is not installed")
     env = {"XLA_FLAGS": XLA_FLAGS, "RMGECO_XLA_CACHE": "off"}
-    ray.init(num_cpus=2, include_dashboard=False, runtime_env={"env_vars": env},
-             logging_level="warning")  # fmt: skip
+    # Ray runs its workers at niceness 15: beside the other test process they would get
+    # almost no CPU and wait for it to finish; at 0 they share the cores fairly.
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv("RAY_worker_niceness", "0")
+        ray.init(num_cpus=2, include_dashboard=False, runtime_env={"env_vars": env},
+                 logging_level="warning")  # fmt: skip
     yield ray
     ray.shutdown()
-
-
-@pytest.fixture(scope="module")
-def local_store(tmp_path_factory) -> Path:
-    """The tiny study run by the local executor: the reference."""
-    folder = tmp_path_factory.mktemp("local") / "study"
-    run_study(TINY, folder, report=lambda _: None)
-    return folder
 
 
 def _same(a: Path, b: Path) -> None:
@@ -142,7 +133,7 @@ def _same(a: Path, b: Path) -> None:
 @pytest.mark.slow
 @pytest.mark.xdist_group("ray")
 def test_ray_gives_the_local_store_even_with_a_worker_killed_in_a_unit(
-    local_cluster, local_store: Path, tmp_path: Path
+    local_cluster, tiny_store: Path, tmp_path: Path
 ) -> None:
     lines: list[str] = []
     failed: list[BaseException] = []
@@ -167,7 +158,7 @@ def test_ray_gives_the_local_store_even_with_a_worker_killed_in_a_unit(
     thread.join(timeout=300)
     assert not thread.is_alive() and not failed, failed
     assert done_before < len(plan(TINY))  # the kill landed before the study was done
-    _same(local_store, tmp_path)
+    _same(tiny_store, tmp_path)
     # One line per unit, the retried one too; every unit's seconds in its done marker.
     units = [u.name for u in plan(TINY)]
     progress = [line for line in lines if line.startswith("[")]
@@ -180,12 +171,19 @@ def test_ray_gives_the_local_store_even_with_a_worker_killed_in_a_unit(
 
 @pytest.mark.slow
 @pytest.mark.xdist_group("ray")
-def test_a_killed_ray_driver_resumes_to_the_same_results(local_store: Path, tmp_path: Path) -> None:
-    pytest.importorskip("ray", reason="the ray extra is not installed")
-    env = {**os.environ, "XLA_FLAGS": XLA_FLAGS, "RMGECO_XLA_CACHE": "off"}
+def test_a_killed_ray_driver_resumes_to_the_same_results(
+    local_cluster, tiny_store: Path, tmp_path: Path
+) -> None:
+    # The drivers join the running cluster, which outlives the killed one (as a cluster
+    # started with `ray start` does); Ray ends the tasks of a driver that died.
+    address = local_cluster.get_runtime_context().gcs_address
+    # The first run compiles without a cache, so that it can be killed between units; the
+    # resumed one may load the programs the suite compiled before.
+    resumed_env = {**os.environ, "XLA_FLAGS": XLA_FLAGS}
+    env = {**resumed_env, "RMGECO_XLA_CACHE": "off"}
     out = tmp_path / "study"
     command = [sys.executable, "-m", "rmgeco.cli", "reproduce", "smoke", *TINY_FLAGS,
-               "--executor", "ray", "--ray-cpus", "2", "--out", str(out)]  # fmt: skip
+               "--executor", "ray", "--ray-address", address, "--out", str(out)]  # fmt: skip
     process = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL,
                                stderr=subprocess.DEVNULL)  # fmt: skip
     deadline = time.monotonic() + 300
@@ -196,10 +194,10 @@ def test_a_killed_ray_driver_resumes_to_the_same_results(local_store: Path, tmp_
     process.wait()
     done = len(list((out / "units").glob("*.done")))
     assert 1 <= done < len(plan(TINY)) and not (out / "evals.csv").exists()
-    resumed = subprocess.run([*command, "--resume"], env=env, capture_output=True, text=True,
-                             check=True)  # fmt: skip
+    resumed = subprocess.run([*command, "--resume"], env=resumed_env, capture_output=True,
+                             text=True, check=True)  # fmt: skip
     # A worker busy when its driver died may still have saved its unit before Ray ended it.
     resumed_from = re.search(r"resuming: (\d+) of (\d+) runs already done", resumed.stdout)
     assert resumed_from is not None, resumed.stdout
     assert done <= int(resumed_from[1]) < int(resumed_from[2]) == len(plan(TINY))
-    _same(local_store, out)
+    _same(tiny_store, out)

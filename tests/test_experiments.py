@@ -26,10 +26,9 @@ from rmgeco.latent.trained import load_trained
 from rmgeco.training.tensorboard import read_scalars
 from rmgeco.training.train_config import TrainConfig
 from tests.test_latent import mean_lengths
+from tests.tiny_study import TINY, TINY_FLAGS
 
 SMOKE = PRESETS["smoke"]
-# The cheapest study that still transfers: plain DQN (fast to compile), two source sizes.
-TINY = ["--variants", "plain", "--source-sizes", "1", "2"]
 
 
 def test_plan_runs_each_transfer_after_its_source() -> None:
@@ -160,11 +159,12 @@ def test_smoke_study_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture) -
 
 
 @pytest.mark.slow
-def test_a_killed_study_resumes_to_the_same_results(tmp_path: Path) -> None:
+def test_a_killed_study_resumes_to_the_same_results(tmp_path: Path, tiny_store: Path) -> None:
     env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2"}
-    killed, straight = tmp_path / "killed", tmp_path / "straight"
-    command = [sys.executable, "-m", "rmgeco.cli", "reproduce", "smoke", *TINY, "--out"]
-    process = subprocess.Popen([*command, str(killed)], env=env, stdout=subprocess.DEVNULL,
+    killed = tmp_path / "killed"
+    command = [sys.executable, "-m", "rmgeco.cli", "reproduce", "smoke", *TINY_FLAGS, "--out",
+               str(killed)]  # fmt: skip
+    process = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL,
                                stderr=subprocess.DEVNULL)  # fmt: skip
     deadline = time.monotonic() + 300
     while len(list((killed / "units").glob("*.done"))) < 2 and time.monotonic() < deadline:
@@ -173,12 +173,11 @@ def test_a_killed_study_resumes_to_the_same_results(tmp_path: Path) -> None:
     process.send_signal(signal.SIGKILL)
     process.wait()
     done = len(list((killed / "units").glob("*.done")))
-    assert 2 <= done < len(plan(dataclasses.replace(SMOKE, variants=("plain",))))
+    assert 2 <= done < len(plan(TINY))
     assert not (killed / "metrics.csv").exists()
-    subprocess.run([*command, str(killed), "--resume"], env=env, check=True, capture_output=True)
-    subprocess.run([*command, str(straight)], env=env, check=True, capture_output=True)
+    subprocess.run([*command, "--resume"], env=env, check=True, capture_output=True)
     for name in ("evals.csv", "metrics.csv"):
-        assert (killed / name).read_bytes() == (straight / name).read_bytes()
+        assert (killed / name).read_bytes() == (tiny_store / name).read_bytes()
 
 
 @pytest.mark.parametrize("name", ["settings-ap", "settings-pd", "settings-pdfc"])

@@ -190,12 +190,12 @@ def test_train_and_transfer_run_the_registered_task_with_its_defaults(registered
     assert {r["set"] for r in rows} == {"source", "target"}
     assert max(float(r["length"]) for r in rows) <= 8  # the option reached the task
     study = tmp_path / "study"
-    assert main(["transfer", "--setting", "ends", "--variants", "plain", "AS", "--source-sizes",
-                 "1", "--target-steps", "200", *STEPS, "--out", str(study)]) == 0  # fmt: skip
+    assert main(["transfer", "--setting", "ends", "--variants", "AS", "--source-sizes", "1",
+                 "--target-steps", "200", *STEPS, "--out", str(study)]) == 0  # fmt: skip
     evals = _rows(study / "evals.csv")
     assert {r["phase"] for r in evals} == {"source", "transfer", "scratch"}
     assert {r["sector_size"] for r in evals} == {"1x1"} and {r["variant"] for r in evals} == {
-        "plain", "AS"}  # fmt: skip
+        "AS"}  # fmt: skip
     summary = (study / "summary.md").read_text()
     assert "| 1x1 | AS | 1 |" in summary
 

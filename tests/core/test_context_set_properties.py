@@ -16,8 +16,9 @@ from rmgeco.core.context_file import ContextSetError
 from rmgeco.core.context_sets import context_set_from_json
 from rmgeco.core.registry import get_context_space
 
-# Generous deadline (a slow shared machine); modest example counts keep the file short.
-PROPERTY = settings(deadline=2000, max_examples=60, suppress_health_check=[HealthCheck.too_slow])
+# No deadline: an example may compile JAX programs, and a shared machine's speed varies
+# several-fold. Modest example counts keep the file short.
+PROPERTY = settings(deadline=None, max_examples=60, suppress_health_check=[HealthCheck.too_slow])
 SETS = [("fixed-entities", "pd"), ("obstacles", "gn"), ("tasks", "office"), ("objects", "office")]
 NAN = "__not_a_number__"  # replaced by a bare NaN literal in the text
 
@@ -114,13 +115,13 @@ def test_objects_with_the_formats_keys_load_or_raise(data: dict[str, Any]) -> No
     _loads_or_refuses(json.dumps(data))
 
 
-@settings(deadline=2000, max_examples=80, suppress_health_check=[HealthCheck.too_slow])
+@settings(deadline=None, max_examples=80, suppress_health_check=[HealthCheck.too_slow])
 @given(mutated_sets())
 def test_mutated_sets_load_or_raise_context_set_error(text: str) -> None:
     _loads_or_refuses(text)
 
 
-@settings(deadline=4000, max_examples=12, suppress_health_check=[HealthCheck.too_slow])
+@settings(deadline=None, max_examples=12, suppress_health_check=[HealthCheck.too_slow])
 @given(st.sampled_from(SETS), st.integers(0, 2**32), st.integers(1, 3), st.integers(0, 2))
 def test_sampled_sets_round_trip_exactly(where, seed: int, num_source: int, num_target: int):
     space, setting = where

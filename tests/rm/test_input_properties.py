@@ -4,7 +4,6 @@ what loads round-trips exactly; valid formulas and machines, generated, round-tr
 
 import itertools
 import json
-from datetime import timedelta
 from typing import Any
 
 import pytest
@@ -36,9 +35,10 @@ from rmgeco.rm.io import (
 )
 from rmgeco.rm.machine import NoMatch, RewardMachine, RewardMachineError
 
-# A generous deadline (a slow shared machine), few examples, no example database on disk.
+# No deadline (a shared machine's speed varies several-fold), few examples, no example
+# database on disk.
 BOUNDED = settings(
-    deadline=timedelta(seconds=2),
+    deadline=None,
     max_examples=150,
     database=None,
     suppress_health_check=[HealthCheck.too_slow],

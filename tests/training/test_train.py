@@ -11,7 +11,6 @@ import json
 import os
 import subprocess
 import sys
-import textwrap
 
 import jax
 import jax.numpy as jnp
@@ -22,11 +21,12 @@ from rmgeco.algorithms.dqn import DEFAULT
 from rmgeco.envs.taxi.spaces import get_context_space
 from rmgeco.rm.compiled import bank_step, make_bank
 from rmgeco.rm.shaping import shaped_machine
-from rmgeco.training import episodes, train
+from rmgeco.training import checkpoint, episodes, train
 from rmgeco.training.runner import EarlyStopping, Runner
 from rmgeco.training.setup import make_setup
 from rmgeco.training.train import ChunkStats, Trainer, seed_keys
 from rmgeco.training.train_config import TrainConfig
+from tests.scripts import ROOT
 
 INTERVAL, CAPACITY, SEEDS = 96, 512, 2
 SMALL = dataclasses.replace(DEFAULT, buffer_size=CAPACITY, batch_size=16)
@@ -303,38 +303,47 @@ def test_episode_starts_under_a_cond_equal_starting_them_every_step():
     np.testing.assert_array_equal(jax.random.key_data(state.key), jax.random.key_data(expected.key))
 
 
-SHARDED = """
-import dataclasses, jax, numpy as np
-from rmgeco.training import checkpoint
-from rmgeco.algorithms.dqn import DEFAULT
-from rmgeco.training.train import Trainer, seed_keys
-from rmgeco.training.train_config import TrainConfig
-from rmgeco.training.setup import make_setup
-from rmgeco.envs.taxi.spaces import get_context_space
-contexts = get_context_space("obstacles").sample("gn", 3, 1, seed=0, resolution=1)
-config = TrainConfig(algo=dataclasses.replace(DEFAULT, buffer_size=256), num_seeds={seeds},
-                     eval_interval=64, geco=True, total_steps=64, progress=False)
-trainer = Trainer(*make_setup(config, contexts)[:2])
-state, _ = trainer.chunk(trainer.init(seed_keys(config)))
-actions = np.asarray(state.agent.buffer.storage.action).tolist()
-data = checkpoint.to_bytes(state)
-state, _ = trainer.chunk(checkpoint.from_bytes(trainer.init(seed_keys(config)), data))
-assert trainer.traces["chunk"] == 1, trainer.traces  # a restored state does not retrace
-print(trainer.sharded, repr(actions))
-"""
+def device_runs(seeds: int) -> tuple[bool, list]:
+    """Whether a GECO run of ``seeds`` seeds is split over the devices, and the actions its
+    buffer holds after a chunk and after a chunk resumed from a checkpoint."""
+    contexts = get_context_space("obstacles").sample("gn", 3, 1, seed=0, resolution=1)
+    cfg = TrainConfig(algo=dataclasses.replace(DEFAULT, buffer_size=256), num_seeds=seeds,
+                      eval_interval=64, geco=True, gnn_depth=1, total_steps=64,
+                      progress=False)  # fmt: skip
+    trained = Trainer(*make_setup(cfg, contexts)[:2])
+    state, _ = trained.chunk(trained.init(seed_keys(cfg)))
+    actions = np.asarray(state.agent.buffer.storage.action).tolist()
+    data = checkpoint.to_bytes(state)
+    state, _ = trained.chunk(checkpoint.from_bytes(trained.init(seed_keys(cfg)), data))
+    assert trained.traces["chunk"] == 1, trained.traces  # a restored state does not retrace
+    return trained.sharded, actions
+
+
+def two_and_one_device_runs() -> list:
+    """:func:`device_runs` of 2 and 3 seeds on this process's devices (2 or more), then of 3
+    seeds on one."""
+    runs = [device_runs(2), device_runs(3)]
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(jax, "local_device_count", lambda: 1)
+        runs.append(device_runs(3))
+    return runs
 
 
 @pytest.mark.slow
 def test_seeds_split_over_two_host_devices_give_the_same_runs():
-    def run(seeds: int, devices: int) -> tuple[str, list]:
-        env = {**os.environ, "XLA_FLAGS": f"--xla_force_host_platform_device_count={devices}"}
-        code = textwrap.dedent(SHARDED.format(seeds=seeds))
+    if jax.local_device_count() >= 2:  # as under make test
+        runs = two_and_one_device_runs()
+    else:  # a process of its own, with two host devices
+        env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2"}
+        code = (
+            "import json, tests.training.test_train as t; "
+            "print(json.dumps(t.two_and_one_device_runs()))"
+        )
         done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
-                              text=True, check=True)  # fmt: skip
-        return done.stdout.split()[0], json.loads(done.stdout.split(maxsplit=1)[1])
-
-    (sharded, two), (padded, three), (single, one_device) = run(2, 2), run(3, 2), run(3, 1)
-    assert sharded == padded == "True" and single == "False"
+                              text=True, check=True, cwd=ROOT)  # fmt: skip
+        runs = json.loads(done.stdout.splitlines()[-1])
+    (sharded, two), (padded, three), (single, one_device) = runs
+    assert sharded and padded and not single
     # 3 seeds on 2 devices run as 4: the 4th repeats the 3rd bit for bit.
     assert len(three) == 4 and three[3] == three[2] and len(one_device) == 3
     # epsilon is ~1 in the first chunk: the actions follow the keys, seed by seed, whatever

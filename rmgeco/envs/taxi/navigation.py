@@ -20,8 +20,15 @@ def move_table(params: EnvParams) -> np.ndarray:
     params = jax.tree.map(jnp.asarray, params)  # numpy leaves (host copies) work too
     num_rows, num_cols = params.blocked.shape
     rows, cols = np.mgrid[0:num_rows, 0:num_cols]
-    cells = jnp.asarray(np.stack([rows, cols], axis=-1).reshape(-1, 2), dtype=jnp.int32)
+    cells = np.stack([rows, cols], axis=-1).reshape(-1, 2).astype(np.int32)
+    table = np.array(_move_targets(params, cells)).reshape(num_rows, num_cols, 4, 2)
+    blocked = np.asarray(params.blocked)
+    table[blocked] = np.stack([rows, cols], axis=-1)[blocked][:, None, :]
+    return table
 
+
+@jax.jit  # one program per map size: drawing a context set builds many tables
+def _move_targets(params: EnvParams, cells: jax.Array) -> jax.Array:
     def targets(cell: jax.Array) -> jax.Array:
         def one(kind: int) -> jax.Array:
             target, passable = move_target(params, cell, jnp.int32(kind))
@@ -29,10 +36,7 @@ def move_table(params: EnvParams) -> np.ndarray:
 
         return jnp.stack([one(int(kind)) for kind in MOVES])
 
-    table = np.array(jax.vmap(targets)(cells)).reshape(num_rows, num_cols, 4, 2)
-    blocked = np.asarray(params.blocked)
-    table[blocked] = np.stack([rows, cols], axis=-1)[blocked][:, None, :]
-    return table
+    return jax.vmap(targets)(cells)
 
 
 def shortest_path(table: np.ndarray, start: tuple[int, int], goal: tuple[int, int]) -> list[int]:

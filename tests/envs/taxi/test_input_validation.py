@@ -261,7 +261,7 @@ def test_every_option_is_in_the_property_below() -> None:
     assert set(OPTION_NAMES) == {f.name for f in fields(TaxiOptions)}
 
 
-@settings(deadline=2000, max_examples=150)
+@settings(deadline=None, max_examples=150)  # no deadline: JAX compiles in examples
 @given(st.dictionaries(st.sampled_from(OPTION_NAMES), JSON_VALUES, min_size=1, max_size=3))
 def test_any_values_build_or_raise_value_error(options: dict[str, Any]) -> None:
     options.setdefault("domain_map", SMALL)

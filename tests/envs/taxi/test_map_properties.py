@@ -18,8 +18,9 @@ from rmgeco.envs.taxi.maps import (
     parse_map,
 )
 
-# Generous per-example deadline (a slow shared machine); few examples keep the file fast.
-PROPERTY = settings(deadline=2000, max_examples=150)
+# No per-example deadline (a shared machine's speed varies several-fold); few examples keep
+# the file fast.
+PROPERTY = settings(deadline=None, max_examples=150)
 MAP_ALPHABET = "".join(CELL_CHARS) + "".join(SEPARATOR_CHARS) + "+-\n?x"
 
 
