@@ -111,10 +111,10 @@ def _ray_processes(title: bytes) -> list[int]:
 
 @pytest.fixture(scope="module")
 def local_cluster():
-    """A local Ray cluster of 2 CPUs; its workers compile every program anew (no compile
-    cache), so a unit lasts long enough to be killed in the middle."""
+    """A local Ray cluster of 2 CPUs; its workers share the suite's compile cache (a unit
+    still lasts seconds, its programs' tracing alone, time enough to be killed inside)."""
     ray = pytest.importorskip("ray", reason="the ray extra is not installed")
-    env = {"XLA_FLAGS": XLA_FLAGS, "RMGECO_XLA_CACHE": "off"}
+    env = {"XLA_FLAGS": XLA_FLAGS, "RMGECO_XLA_CACHE": os.environ.get("RMGECO_XLA_CACHE", "off")}
     # Ray runs its workers at niceness 15: beside the other test process they would get
     # almost no CPU and wait for it to finish; at 0 they share the cores fairly.
     with pytest.MonkeyPatch.context() as patch:
@@ -152,7 +152,7 @@ def test_ray_gives_the_local_store_even_with_a_worker_killed_in_a_unit(
     while not (busy := _ray_processes(b"ray::run_unit_task")) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert busy, "no Ray worker ran a unit"
-    time.sleep(0.5)  # into the unit: tracing and compiling take seconds without the cache
+    time.sleep(0.5)  # into the unit: tracing its programs takes seconds
     done_before = len(list((tmp_path / "units").glob("*.done")))
     os.kill(busy[0], signal.SIGKILL)
     thread.join(timeout=300)
@@ -177,10 +177,9 @@ def test_a_killed_ray_driver_resumes_to_the_same_results(
     # The drivers join the running cluster, which outlives the killed one (as a cluster
     # started with `ray start` does); Ray ends the tasks of a driver that died.
     address = local_cluster.get_runtime_context().gcs_address
-    # The first run compiles without a cache, so that it can be killed between units; the
-    # resumed one may load the programs the suite compiled before.
-    resumed_env = {**os.environ, "XLA_FLAGS": XLA_FLAGS}
-    env = {**resumed_env, "RMGECO_XLA_CACHE": "off"}
+    # Programs may come from the suite's compile cache: tracing alone keeps a unit seconds
+    # long, time enough to kill the driver between the first unit done and the last.
+    env = {**os.environ, "XLA_FLAGS": XLA_FLAGS}
     out = tmp_path / "study"
     command = [sys.executable, "-m", "rmgeco.cli", "reproduce", "smoke", *TINY_FLAGS,
                "--executor", "ray", "--ray-address", address, "--out", str(out)]  # fmt: skip
@@ -194,8 +193,8 @@ def test_a_killed_ray_driver_resumes_to_the_same_results(
     process.wait()
     done = len(list((out / "units").glob("*.done")))
     assert 1 <= done < len(plan(TINY)) and not (out / "evals.csv").exists()
-    resumed = subprocess.run([*command, "--resume"], env=resumed_env, capture_output=True,
-                             text=True, check=True)  # fmt: skip
+    resumed = subprocess.run([*command, "--resume"], env=env, capture_output=True, text=True,
+                             check=True)  # fmt: skip
     # A worker busy when its driver died may still have saved its unit before Ray ended it.
     resumed_from = re.search(r"resuming: (\d+) of (\d+) runs already done", resumed.stdout)
     assert resumed_from is not None, resumed.stdout

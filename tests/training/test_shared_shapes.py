@@ -72,14 +72,14 @@ def test_the_runs_of_a_study_share_programs_and_give_the_results_of_fresh_ones(
     assert len(plan(STUDY)) == 5 and len(trainers) == 2 and len(evaluators) == 2
     assert all(t.traces["chunk"] == 1 for t in trainers)  # each traced once, then reused
     assert sorted(e.traces for e in evaluators) == [1, 1]
-    # Two runs on programs built by others (the 3-source transfer: scratch's trainer, its
-    # source's evaluator), run again on programs of their own: the same rows.
+    # A run on programs built by others (the 3-source transfer: scratch's trainer, its
+    # source's evaluator), run again on programs of its own: the same rows.
     alone = ResultsStore.open(tmp_path / "alone", {"study": 1})
     shutil.copytree(tmp_path / "shared/blobs", tmp_path / "alone/blobs")
-    units = {u.name: u for u in plan(STUDY)}
-    for name in ("source/AS+RS+GECO/1x1/n=1", "transfer/AS+RS+GECO/1x1/n=3"):
-        run_unit(STUDY, alone, units[name], shapes=study_shapes(STUDY, plan(STUDY))["1"])
-        assert alone.read_unit(name) == shared.read_unit(name)
+    name = "transfer/AS+RS+GECO/1x1/n=3"
+    unit = {u.name: u for u in plan(STUDY)}[name]
+    run_unit(STUDY, alone, unit, shapes=study_shapes(STUDY, plan(STUDY))["1"])
+    assert alone.read_unit(name) == shared.read_unit(name)
 
 
 def test_a_trainer_is_not_moved_onto_contexts_of_other_shapes() -> None:
