@@ -32,7 +32,8 @@ def read_csv(path: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(handle))
 
 
-@pytest.fixture(scope="module")
+# Session-wide: its slow users run first (tests/conftest.py), the quick one later.
+@pytest.fixture(scope="session")
 def geco_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("latent") / "run"
     assert main([*TINY, "--mods", "AS", "RS", "GECO", "--out", str(out)]) == 0
@@ -65,6 +66,7 @@ def test_pca_of_points_on_one_line_and_of_one_point() -> None:
         project(line, "tsne")  # type: ignore[arg-type]
 
 
+@pytest.mark.slow
 def test_config_round_trips_through_the_run_file(geco_run: Path) -> None:
     stored = json.loads((geco_run / "run.json").read_text())["config"]
     config = TrainConfig.from_dict(stored)
@@ -108,6 +110,7 @@ def test_visited_states_are_the_episodes_of_the_best_evaluation(geco_run: Path) 
         assert len(firsts) == 3 * 3 and all(row["region"].startswith("s") for row in firsts)
 
 
+@pytest.mark.slow
 def test_node_embeddings_cover_every_state_of_every_machine(geco_run: Path) -> None:
     run = load_trained(geco_run)
     points = gnn_points(run)
@@ -127,6 +130,7 @@ def test_node_embeddings_cover_every_state_of_every_machine(geco_run: Path) -> N
     assert distances == pytest.approx(np.round(distances)) and min(distances) >= 1
 
 
+@pytest.mark.slow
 def test_latent_writes_tables_pictures_and_the_explained_variance(
     geco_run: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -176,6 +176,7 @@ def _rows(path: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(file))
 
 
+@pytest.mark.slow
 def test_train_and_transfer_run_the_registered_task_with_its_defaults(registered, tmp_path):
     out = tmp_path / "train"
     assert main(["train", "--setting", "ends", "--num-source", "1", "--task-option",

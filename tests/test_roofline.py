@@ -30,6 +30,7 @@ def _setup(contexts, **mods):
     return setup, source
 
 
+@pytest.mark.slow
 def test_step_flops_add_up_and_count_the_gnn(contexts):
     plain = step_flops(*_setup(contexts))
     geco_setup, geco_source = _setup(contexts, geco=True)
@@ -52,6 +53,7 @@ def test_matmul_peak_is_positive_and_finite():
     assert 0.0 < peak < 1e6
 
 
+@pytest.mark.slow
 def test_bench_reports_the_roof_of_each_variant():
     # DQN alone with the roof, then both algorithms without it: each program compiles once.
     config = TrainBenchConfig(

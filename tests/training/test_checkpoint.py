@@ -70,6 +70,7 @@ def test_a_failed_write_leaves_the_old_file_and_no_temporary(tmp_path, monkeypat
     assert path.read_bytes() == b"old" and [p.name for p in tmp_path.iterdir()] == ["c.msgpack"]
 
 
+@pytest.mark.slow
 def test_resumed_run_continues_bit_for_bit(tmp_path):
     """AS + RS + GECO: 2 chunks straight vs 1 chunk, save, load, 1 chunk; every leaf equal
     (parameters, optimizer, buffer, env states, RM states, keys, step)."""

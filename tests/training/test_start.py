@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import pytest
 
 from rmgeco.algorithms.dqn import DEFAULT
 from rmgeco.envs.taxi.spaces import get_context_space
@@ -14,6 +15,7 @@ from rmgeco.training.start import StartFrom
 from rmgeco.training.train_config import TrainConfig
 
 
+@pytest.mark.slow
 def test_a_run_started_from_the_best_agents_evaluates_as_they_did() -> None:
     """Same evaluator and keys, so step 0 of the new run repeats each seed's best evaluation;
     with GECO the acting embeddings come from the loaded GNN."""

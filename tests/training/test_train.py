@@ -71,6 +71,7 @@ def full_run():
     return initial, *chunks(trained, 2)
 
 
+@pytest.mark.slow
 def test_train_state_shapes_and_dtypes():
     _, state, stats = full_run()
     storage = state.agent.buffer.storage
@@ -219,6 +220,7 @@ def runner() -> Runner:
     return Runner(setup, source, sets, trainer=trainer())  # shares the compiled chunk
 
 
+@pytest.mark.slow
 def test_runner_resumes_from_its_checkpoint_like_an_uninterrupted_run(tmp_path):
     straight = runner().run(config())
     first = runner().run(config(total_steps=2 * INTERVAL, checkpoint_dir=str(tmp_path),
@@ -261,6 +263,7 @@ def test_chunk_stats_count_finished_episodes():
     assert np.all(host.successes <= host.episodes) and np.all(host.length_sum <= INTERVAL + 100)
 
 
+@pytest.mark.slow
 def test_episode_starts_under_a_cond_equal_starting_them_every_step():
     # The chunk starts new episodes only on steps where some seed finished one; the
     # reference starts them every step and keeps them where done (the loop before). With
