@@ -20,13 +20,6 @@ def pytest_configure(config: pytest.Config) -> None:
         enable_compile_cache()
 
 
-def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    """The tests marked slow run first (a stable sort, the same on every xdist worker): the
-    two workers start on the long ones and finish together on the many short ones, instead
-    of one working through a long test while the other waits."""
-    items.sort(key=lambda item: item.get_closest_marker("slow") is None)
-
-
 @pytest.fixture(scope="session")
 def tiny_store(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The folder of :data:`tests.tiny_study.TINY` run straight through by the local executor,

@@ -32,7 +32,7 @@ def read_csv(path: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(handle))
 
 
-# Session-wide: its slow users run first (tests/conftest.py), the quick one later.
+# Session-wide: computed once per test process, whatever order its users run in.
 @pytest.fixture(scope="session")
 def geco_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("latent") / "run"
