@@ -308,12 +308,11 @@ def test_episode_starts_under_a_cond_equal_starting_them_every_step():
 
 def device_runs(seeds: int) -> tuple[bool, list]:
     """Whether a GECO run of ``seeds`` seeds is split over the devices, and the actions its
-    buffer holds after a chunk and after a chunk resumed from a checkpoint."""
-    contexts = get_context_space("obstacles").sample("gn", 3, 1, seed=0, resolution=1)
+    buffer holds after one chunk (a chunk from its checkpoint must not retrace)."""
     cfg = TrainConfig(algo=dataclasses.replace(DEFAULT, buffer_size=256), num_seeds=seeds,
                       eval_interval=64, geco=True, gnn_depth=1, total_steps=64,
                       progress=False)  # fmt: skip
-    trained = Trainer(*make_setup(cfg, contexts)[:2])
+    trained = Trainer(*make_setup(cfg, contexts())[:2])
     state, _ = trained.chunk(trained.init(seed_keys(cfg)))
     actions = np.asarray(state.agent.buffer.storage.action).tolist()
     data = checkpoint.to_bytes(state)
