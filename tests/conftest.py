@@ -3,21 +3,37 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+
+from tests.compile_flags import full_compile, use_quick_compile
 
 
 def pytest_configure(config: pytest.Config) -> None:
     """With ``$RMGECO_XLA_CACHE`` set (``make test`` points it into ``.pytest_cache``), every
     test process, xdist workers and the commands' subprocesses alike, shares one persistent
     XLA cache: a program that several tests build (the same trainer, the same study's units)
-    compiles once per run of the suite. Without it, nothing is cached, as before."""
-    del config
+    compiles once per run of the suite. Without it, nothing is cached, as before. Programs
+    compile quickly, but for the tests marked ``full_compile`` (:mod:`tests.compile_flags`)."""
+    config.addinivalue_line(
+        "markers", "full_compile: compile at XLA's default level (tests/compile_flags.py)"
+    )
+    use_quick_compile()
     if os.environ.get("RMGECO_XLA_CACHE", "off").lower() != "off":
         from rmgeco.compile_cache import enable_compile_cache
 
         enable_compile_cache()
+
+
+@pytest.fixture(autouse=True)
+def _compile_level(request: pytest.FixtureRequest) -> Iterator[None]:
+    if request.node.get_closest_marker("full_compile") is None:
+        yield
+    else:
+        with full_compile():
+            yield
 
 
 @pytest.fixture(scope="session")

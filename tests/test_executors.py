@@ -20,6 +20,7 @@ from rmgeco.experiments.executors import StudyProgress, duration
 from rmgeco.experiments.store import ResultsStore
 from rmgeco.experiments.transfer_protocol import make_executor
 from rmgeco.experiments.units import plan
+from tests.compile_flags import QUICK_COMPILE_ENV
 from tests.tiny_study import TINY, TINY_FLAGS
 
 XLA_FLAGS = "--xla_force_host_platform_device_count=2"
@@ -114,7 +115,8 @@ def local_cluster():
     """A local Ray cluster of 2 CPUs; its workers share the suite's compile cache (a unit
     still lasts seconds, its programs' tracing alone, time enough to be killed inside)."""
     ray = pytest.importorskip("ray", reason="the ray extra is not installed")
-    env = {"XLA_FLAGS": XLA_FLAGS, "RMGECO_XLA_CACHE": os.environ.get("RMGECO_XLA_CACHE", "off")}
+    env = {key: os.environ.get(key, "off") for key in ("RMGECO_XLA_CACHE", QUICK_COMPILE_ENV)}
+    env["XLA_FLAGS"] = XLA_FLAGS  # workers compile as the test process does
     # Ray runs its workers at niceness 15: beside the other test process they would get
     # almost no CPU and wait for it to finish; at 0 they share the cores fairly.
     with pytest.MonkeyPatch.context() as patch:

@@ -29,6 +29,7 @@ def test_the_schedule_is_dense_early_then_sparse_and_ends_on_the_last_step() -> 
 
 
 @pytest.mark.slow
+@pytest.mark.full_compile
 def test_evaluations_do_not_depend_on_the_chunk_length() -> None:
     contexts = get_context_space("obstacles").sample("gn", 2, 1, seed=0, resolution=1)
     small = dataclasses.replace(DEFAULT, buffer_size=512, batch_size=16)

@@ -22,6 +22,8 @@ from rmgeco.training.setup import Shapes, make_setup
 from rmgeco.training.train import Trainer
 from rmgeco.training.train_config import TrainConfig
 
+pytestmark = pytest.mark.full_compile  # padded and shared programs give the bits of fresh ones
+
 CONFIG = TrainConfig(algo=dataclasses.replace(DEFAULT, buffer_size=64), num_seeds=2,
                      eval_episodes=2, eval_interval=50, total_steps=100, progress=False,
                      abstract_state=True, reward_shaping=True, geco=True,

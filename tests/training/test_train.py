@@ -26,6 +26,7 @@ from rmgeco.training.runner import EarlyStopping, Runner
 from rmgeco.training.setup import make_setup
 from rmgeco.training.train import ChunkStats, Trainer, seed_keys
 from rmgeco.training.train_config import TrainConfig
+from tests.compile_flags import QUICK_COMPILE_ENV
 from tests.scripts import ROOT
 
 INTERVAL, CAPACITY, SEEDS = 96, 512, 2
@@ -264,6 +265,7 @@ def test_chunk_stats_count_finished_episodes():
 
 
 @pytest.mark.slow
+@pytest.mark.full_compile  # two programs, the same bits
 def test_episode_starts_under_a_cond_equal_starting_them_every_step():
     # The chunk starts new episodes only on steps where some seed finished one; the
     # reference starts them every step and keeps them where done (the loop before). With
@@ -332,11 +334,13 @@ def two_and_one_device_runs() -> list:
 
 
 @pytest.mark.slow
+@pytest.mark.full_compile
 def test_seeds_split_over_two_host_devices_give_the_same_runs():
     if jax.local_device_count() >= 2:  # as under make test
         runs = two_and_one_device_runs()
     else:  # a process of its own, with two host devices
-        env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2"}
+        env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2",
+               QUICK_COMPILE_ENV: "0"}  # full compile, as this test  # fmt: skip
         code = (
             "import json, tests.training.test_train as t; "
             "print(json.dumps(t.two_and_one_device_runs()))"
