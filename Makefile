@@ -23,7 +23,8 @@ demo: $(STAMP)
 	@echo "pictures: runs/fig3-quick/plots/ (curves.png, metrics.png); table: runs/fig3-quick/summary.md"
 
 # Tests share one XLA compilation cache, apart from the user's (tests/conftest.py); loadgroup
-# keeps the Ray tests (xdist_group "ray") on one worker, so they share one local cluster. Line
+# keeps the tests that use the reference study (xdist_group "tiny_study": the Ray ones and the
+# killed local study) on one worker, so they share it and one local Ray cluster. Line
 # coverage of the package is reported at the end, with the slowest tests.
 test: $(STAMP)
 	RMGECO_XLA_CACHE=$(CURDIR)/.pytest_cache/xla $(BIN)/pytest -q -n 2 --dist loadgroup \

@@ -7,8 +7,8 @@ XLA's own HLO optimisations, fusion and layout, unchanged): a third less compile
 
 The floats of such a program may differ from those of users' runs in their last bits (LLVM
 contracts multiply-adds at its default level; a study's evaluations were the same). So a test
-that asserts that two *different* programs give the same bits (padded shapes, seeds over
-devices, chunk lengths, one program against its parts) is marked ``full_compile`` and
+that asserts that two *different* programs give the same floats (padded shapes, chunk
+lengths, one program against its parts) is marked ``full_compile`` and
 compiles at XLA's default level, as users' runs do. Every process the suite starts inherits
 the setting through ``$JAX_DISABLE_MOST_OPTIMIZATIONS``.
 """

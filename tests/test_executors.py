@@ -133,7 +133,7 @@ def _same(a: Path, b: Path) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.xdist_group("ray")
+@pytest.mark.xdist_group("tiny_study")
 def test_ray_gives_the_local_store_even_with_a_worker_killed_in_a_unit(
     local_cluster, tiny_store: Path, tmp_path: Path
 ) -> None:
@@ -172,7 +172,7 @@ def test_ray_gives_the_local_store_even_with_a_worker_killed_in_a_unit(
 
 
 @pytest.mark.slow
-@pytest.mark.xdist_group("ray")
+@pytest.mark.xdist_group("tiny_study")
 def test_a_killed_ray_driver_resumes_to_the_same_results(
     local_cluster, tiny_store: Path, tmp_path: Path
 ) -> None:

@@ -159,6 +159,7 @@ def test_smoke_study_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture) -
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("tiny_study")  # on the worker that has computed tiny_store
 def test_a_killed_study_resumes_to_the_same_results(tmp_path: Path, tiny_store: Path) -> None:
     env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2"}
     killed = tmp_path / "killed"

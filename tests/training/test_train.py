@@ -26,7 +26,6 @@ from rmgeco.training.runner import EarlyStopping, Runner
 from rmgeco.training.setup import make_setup
 from rmgeco.training.train import ChunkStats, Trainer, seed_keys
 from rmgeco.training.train_config import TrainConfig
-from tests.compile_flags import QUICK_COMPILE_ENV
 from tests.scripts import ROOT
 
 INTERVAL, CAPACITY, SEEDS = 96, 512, 2
@@ -334,13 +333,12 @@ def two_and_one_device_runs() -> list:
 
 
 @pytest.mark.slow
-@pytest.mark.full_compile
 def test_seeds_split_over_two_host_devices_give_the_same_runs():
+    # Quick compile suffices: what is compared are actions, drawn from the keys (epsilon ~1).
     if jax.local_device_count() >= 2:  # as under make test
         runs = two_and_one_device_runs()
     else:  # a process of its own, with two host devices
-        env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2",
-               QUICK_COMPILE_ENV: "0"}  # full compile, as this test  # fmt: skip
+        env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2"}
         code = (
             "import json, tests.training.test_train as t; "
             "print(json.dumps(t.two_and_one_device_runs()))"
