@@ -174,7 +174,7 @@ def test_bad_arguments_are_named(kwargs: dict, error: type, message: str) -> Non
 
 def test_bad_labels_and_options_are_named() -> None:
     env = RewardMachineWrapper(Corridor(), lambda obs, info: "a", a_then_b())
-    with pytest.raises(TypeError, match="returned the string 'a'"):
+    with pytest.raises(TypeError, match=r"returned 'a' \(str\)"):
         env.reset()
     env = RewardMachineWrapper(Corridor(), info_labels("props"), a_then_b())
     with pytest.raises(KeyError, match="no 'props'"):

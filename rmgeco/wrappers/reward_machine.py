@@ -10,6 +10,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from rmgeco.rm.completeness import first_gap
 from rmgeco.rm.graph import RMGraph, to_graph
 from rmgeco.rm.machine import RewardMachine
 from rmgeco.rm.shaping import potentials, shaped_reward
@@ -17,8 +18,13 @@ from rmgeco.rm.shaping import potentials, shaped_reward
 Labeller = Callable[..., Iterable[str]]
 Choice = Literal["round-robin", "uniform"]
 RewardMode = Literal["rm", "env+rm"]
+UnknownLabels = Literal["error", "ignore"]
 CHOICES: tuple[str, ...] = ("round-robin", "uniform")
 REWARD_MODES: tuple[str, ...] = ("rm", "env+rm")
+UNKNOWN_LABELS: tuple[str, ...] = ("error", "ignore")
+# A one-parameter labeller is called with the env; these names say its author meant the
+# observation (which needs the two-parameter form).
+_OBSERVATION_NAMES = frozenset({"obs", "observation", "observations", "o"})
 
 
 def info_labels(key: str = "labels") -> Labeller:
@@ -34,12 +40,12 @@ def info_labels(key: str = "labels") -> Labeller:
     return labeller
 
 
-class RewardMachineWrapper(gym.Wrapper[Any, Any, Any, Any]):
+class RewardMachineWrapper(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordConstructorArgs):
     """A reward machine (or one per context or task) on a Gymnasium environment.
 
     **Description.** At every step the ``labeller`` names the propositions true in the new
-    state, and the episode's machine moves on them (a machine ignores propositions outside
-    its alphabet). A machine is chosen per episode: in turn (``choice="round-robin"``, from
+    state, and the episode's machine moves on them (it ignores propositions outside its
+    alphabet that another machine knows; see **Checks**). A machine is chosen per episode: in turn (``choice="round-robin"``, from
     ``first_machine``; a seeded reset restarts the turn), uniformly with the reset's seed (``"uniform"``), or by
     ``env.reset(options={"rm_id": k})``. The episode starts in ``rm.start_state(label of the
     first observation)`` (the initial state for machines without state formulas).
@@ -76,6 +82,15 @@ class RewardMachineWrapper(gym.Wrapper[Any, Any, Any, Any]):
     (float32, paid as the wrapper pays: shaped and with the env's reward as configured) and
     ``terminated`` (bool). Add the valid rows to a replay buffer in place of the real step.
 
+    **Checks.** At construction: the labeller's signature, and that every machine has an
+    edge for every label over its alphabet from every non-terminal state (a machine with
+    ``no_match="self_loop"`` has; ``require_complete=False`` skips the check, for machines
+    whose gaps are labels the env never gives, such as the Multi-Taxi task machines, whose
+    taxi is in one sector at a time). At every reset and step: the labeller returned a set
+    (or other iterable) of strings, each known to some machine (``unknown_labels="error"``,
+    the default: a misspelt name would leave the machine where it is, silently;
+    ``"ignore"`` drops such names).
+
     :meth:`graph` gives the episode's machine as the GNN sees it (:func:`rmgeco.rm.graph.to_graph`).
     """
 
@@ -91,13 +106,30 @@ class RewardMachineWrapper(gym.Wrapper[Any, Any, Any, Any]):
         shaping_gamma: float | None = None,
         counterfactual: bool = False,
         flatten: bool = False,
+        unknown_labels: UnknownLabels = "error",
+        require_complete: bool = True,
     ) -> None:
+        # Recorded so that gymnasium can rebuild the wrapper from env.spec (check_env does).
+        gym.utils.RecordConstructorArgs.__init__(
+            self, labeller=labeller, machines=machines, choice=choice,
+            first_machine=first_machine, reward=reward, shaping_gamma=shaping_gamma,
+            counterfactual=counterfactual, flatten=flatten, unknown_labels=unknown_labels,
+            require_complete=require_complete,
+        )  # fmt: skip
         super().__init__(env)
         self.machines = _machines(machines)
         if choice not in CHOICES:
             raise ValueError(f"choice={choice!r}; allowed: {', '.join(CHOICES)}")
         if reward not in REWARD_MODES:
             raise ValueError(f"reward={reward!r}; allowed: {', '.join(REWARD_MODES)}")
+        if unknown_labels not in UNKNOWN_LABELS:
+            raise ValueError(
+                f"unknown_labels={unknown_labels!r}; allowed: {', '.join(UNKNOWN_LABELS)}"
+            )
+        if not isinstance(require_complete, bool):
+            raise TypeError(f"require_complete={require_complete!r}; allowed: True, False")
+        if require_complete:
+            _check_complete(self.machines)
         if not isinstance(first_machine, int) or not 0 <= first_machine < len(self.machines):
             raise ValueError(
                 f"first_machine={first_machine!r}; allowed: 0..{len(self.machines) - 1}"
@@ -108,6 +140,8 @@ class RewardMachineWrapper(gym.Wrapper[Any, Any, Any, Any]):
         self._phi = None if shaping_gamma is None else [
             potentials(rm, shaping_gamma) for rm in self.machines]  # fmt: skip
         self._alphabets = [frozenset(rm.propositions) for rm in self.machines]
+        self._known = frozenset().union(*self._alphabets)
+        self.unknown_labels = unknown_labels
         self.num_rm_states = max(rm.num_states for rm in self.machines)
         self.dict_space = spaces.Dict({
             "obs": env.observation_space,
@@ -184,11 +218,16 @@ class RewardMachineWrapper(gym.Wrapper[Any, Any, Any, Any]):
         return paid + env_reward if self.reward_mode == "env+rm" else paid
 
     def _labels(self, obs: Any, info: dict[str, Any]) -> frozenset[str]:
-        label = self._label(self.env, obs, info)
-        if isinstance(label, str):
-            raise TypeError(f"the labeller returned the string {label!r}; return a set of "
-                            "proposition names")  # fmt: skip
-        return frozenset(label) & self._alphabets[self.rm_id]
+        label = _label_set(self._label(self.env, obs, info))
+        unknown = label - self._known
+        if unknown and self.unknown_labels == "error":
+            alphabets = "; ".join(f"machine {i}: {', '.join(sorted(a)) or 'none'}"
+                                  for i, a in enumerate(self._alphabets))  # fmt: skip
+            raise ValueError(
+                f"the labeller returned {sorted(unknown)}, which no machine knows (alphabets: "
+                f"{alphabets}); fix the names, or pass unknown_labels='ignore' to drop them"
+            )
+        return label & self._alphabets[self.rm_id]
 
     def _observe(self, obs: Any, rm_state: int) -> Any:
         one_hot = np.zeros(self.num_rm_states, np.float32)
@@ -236,6 +275,33 @@ def _machines(machines: RewardMachine | Sequence[RewardMachine]) -> tuple[Reward
     return found
 
 
+def _label_set(returned: Any) -> frozenset[str]:
+    """The labeller's answer as a set of names; a ``TypeError`` says what came back."""
+    expected = "expected a set (or other iterable) of proposition names, such as {'a'} or set()"
+    if isinstance(returned, str | bytes) or not isinstance(returned, Iterable):
+        raise TypeError(f"the labeller returned {returned!r} ({type(returned).__name__}); "
+                        f"{expected}")  # fmt: skip
+    label = frozenset(returned)
+    odd = sorted(repr(p) for p in label if not isinstance(p, str))
+    if odd:
+        raise TypeError(f"the labeller returned {', '.join(odd)} among its names; {expected}")
+    return label
+
+
+def _check_complete(machines: tuple[RewardMachine, ...]) -> None:
+    for i, rm in enumerate(machines):
+        gap = first_gap(rm)
+        if gap is not None:
+            state, label = gap
+            shown = "{" + ", ".join(map(repr, sorted(label))) + "}" if label else "the empty label"
+            raise ValueError(
+                f"machines[{i}]: no edge out of state {rm.name(state)} accepts {shown} (the "
+                "rest of its alphabet false), and stepping on it would fail mid-episode; add "
+                "the edge (a self-loop, say), build the machine with no_match='self_loop', or "
+                "pass require_complete=False if the env never gives that label"
+            )
+
+
 def _labeller(labeller: Labeller) -> Callable[[Any, Any, dict[str, Any]], Iterable[str]]:
     """One calling convention, ``(env, obs, info)``, for either labeller form."""
     if not callable(labeller):
@@ -249,6 +315,11 @@ def _labeller(labeller: Labeller) -> Callable[[Any, Any, dict[str, Any]], Iterab
                   if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)
                   and p.default is p.empty]  # fmt: skip
     if len(positional) == 1:
+        if positional[0].name in _OBSERVATION_NAMES:
+            raise TypeError(
+                f"labeller({positional[0].name}): a labeller of one parameter is called with "
+                "the env; to label the observation, take (obs, info)"
+            )
         return lambda env, obs, info: labeller(env)
     if len(positional) == 2:
         return lambda env, obs, info: labeller(obs, info)
