@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import sys
 from collections.abc import Callable
 
@@ -202,12 +203,27 @@ def main(argv: list[str] | None = None) -> int:
         print(f"unknown command {command!r}\n{_usage()}", file=sys.stderr)
         return 2
     try:
-        return handlers[command](rest)
+        status = handlers[command](rest)
+        sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's exit
+        return status
+    except BrokenPipeError:
+        return _reader_gone()
     except (ValueError, KeyError, OSError) as error:
         # Bad input (a value, a name, a file) gets one line and exit code 2; anything else
         # is a bug and keeps its traceback.
         print(f"rmgeco {command}: error: {input_error_message(error)}", file=sys.stderr)
         return 2
+
+
+def _reader_gone() -> int:
+    """The reader of our output went away (``rmgeco rm show | head``): stop quietly, with the
+    status of a command that SIGPIPE ended (141), as ``cat`` or ``grep`` would."""
+    if sys.__stdout__ is not None and sys.stdout is sys.__stdout__:  # not when replaced
+        # Point stdout at /dev/null, so that the interpreter's flush at exit finds no pipe.
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.__stdout__.fileno())
+        os.close(devnull)
+    return 128 + signal.SIGPIPE
 
 
 def input_error_message(error: ValueError | KeyError | OSError) -> str:

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import json
+import signal
+import subprocess
+import sys
 
 import jax
 import numpy as np
@@ -13,6 +16,7 @@ from rmgeco.commands.demo import scripted_episode
 from rmgeco.commands.play import KEY_ACTIONS, PlayConfig, action_for, play
 from rmgeco.envs.taxi import make_env
 from rmgeco.envs.taxi.navigation import move_table, shortest_path
+from tests.scripts import ROOT
 
 SOUTH, NORTH, EAST, WEST = range(4)
 
@@ -110,3 +114,14 @@ def test_bench_env_prints_one_json_object(capsys):
     for name in ("batched_steps_per_s", "single_steps_per_s", "gymnasium_steps_per_s"):
         assert isinstance(result[name], int) and result[name] > 0
     assert result["config"]["batch_size"] == 8
+
+
+def test_a_closed_pipe_ends_quietly_with_sigpipes_status():
+    # `rmgeco rm show ... | head`: the reader is gone before anything is written.
+    process = subprocess.Popen(
+        [sys.executable, "-m", "rmgeco.cli", "rm", "show", "--setting", "gn"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT,
+    )  # fmt: skip
+    process.stdout.close()  # type: ignore[union-attr]
+    stderr = process.stderr.read()  # type: ignore[union-attr]
+    assert process.wait(timeout=120) == 128 + signal.SIGPIPE and stderr == b""

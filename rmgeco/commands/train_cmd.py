@@ -131,5 +131,10 @@ def run_train(command: TrainCommand) -> tuple[Results, str]:
             success = sum(r["success"] for r in rows) / len(rows)
             ret = sum(r["return"] for r in rows) / len(rows)
             report.append(f"  {name}: greedy success {success:.2f}, return {ret:.1f}")
-    report.append(f"  {results.timings['steps_per_second']:,.0f} env steps/s (all seeds)")
+    compiling = (
+        ", its one chunk with the compile" if results.timings["rate_includes_compile"] else ""
+    )
+    report.append(
+        f"  {results.timings['steps_per_second']:,.0f} env steps/s (all seeds{compiling})"
+    )
     return results, "\n".join(report)

@@ -235,6 +235,9 @@ def test_runner_resumes_from_its_checkpoint_like_an_uninterrupted_run(tmp_path):
     timeless = lambda rows: [{k: v for k, v in r.items() if k != "sps"} for r in rows]  # noqa: E731
     assert resumed.eval_rows == straight.eval_rows
     assert timeless(resumed.train_rows) == timeless(straight.train_rows)  # sps: wall time
+    # The resumed run made one chunk, its first: a rate with the compile in it, never 0.
+    assert straight.timings["rate_includes_compile"] == 0 < straight.timings["steps_per_second"]
+    assert resumed.timings["rate_includes_compile"] == 1 and resumed.timings["steps_per_second"] > 0
     steps = sorted({row["step"] for row in straight.eval_rows})
     assert steps == [0, INTERVAL, 2 * INTERVAL, 3 * INTERVAL]
     rows = [r for r in straight.eval_rows if r["step"] == 0]
