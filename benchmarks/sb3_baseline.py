@@ -22,7 +22,7 @@ whose env reported them as termination (``PAPER.bootstrap_on_truncation`` is Fal
 Exploration falls from 1.0 to 0.05 over 50,000 steps whatever ``steps`` is
 (``exploration_fraction = 50_000 / steps``; SB3 extrapolates the linear schedule past 1).
 
-Needs the ``sb3`` extra (``pip install -e '.[sb3]'``): stable-baselines3, torch 2.13.0 and
+Needs the ``sb3-pyg`` extra (``pip install -e '.[sb3-pyg]'``): stable-baselines3, torch 2.13.0 and
 torch-geometric. ``python benchmarks/sb3_baseline.py --steps 3000 --json`` prints
 ``run()``'s result; ``seconds`` times ``model.learn(steps)`` alone.
 """
@@ -60,8 +60,8 @@ try:
     from torch_geometric.nn import GATConv
 except ImportError as err:  # pragma: no cover - depends on the installed extras
     raise ImportError(
-        "benchmarks/sb3_baseline.py needs the sb3 extra (stable-baselines3, torch 2.13.0, "
-        f"torch-geometric): pip install -e '.[sb3]' (missing: {err.name or err})"
+        "benchmarks/sb3_baseline.py needs the sb3-pyg extra (stable-baselines3, torch 2.13.0, "
+        f"torch-geometric): pip install -e '.[sb3-pyg]' (missing: {err.name or err})"
     ) from err
 
 __all__ = ["GATFeatures", "RMContextEnv", "make_env", "make_model", "run"]

@@ -1,6 +1,6 @@
 """The SB3 + PyG baseline (benchmarks/sb3_baseline.py): runs, and its env is a valid Gymnasium env.
 
-Skipped unless the ``sb3`` extra (stable-baselines3, torch, torch-geometric) is installed."""
+Skipped unless the ``sb3-pyg`` extra (stable-baselines3, torch, torch-geometric) is installed."""
 
 from __future__ import annotations
 

@@ -7,7 +7,7 @@ The task is the one of the issue and of the paper's Fig. 3: Grid Navigation on t
 ``rmgeco.training.train.run_seeds``; only the real seeds are counted). Each variant is timed
 as the jitted training chunks alone (acting, RM, replay and learning included, no
 evaluation): compile seconds are the first chunk's lowering and compilation, steps/s the
-steady chunks after it. ``benchmarks/sb3_baseline.py`` (the ``sb3`` extra) runs the same task
+steady chunks after it. ``benchmarks/sb3_baseline.py`` (the ``sb3-pyg`` extra) runs the same task
 with Stable-Baselines3's DQN and a PyG GAT feature extractor in a subprocess, and the ratio is
 taken in the same run.
 
@@ -65,7 +65,7 @@ class TrainBenchConfig:
     algos: tuple[str, ...] = tuple(ALGOS)
     """Which algorithms to time: dqn (the paper's DQN; the SB3 ratio is its) and pqn."""
     sb3_steps: int = 3_000
-    """Steps of the SB3 baseline (0 skips it; it also needs the sb3 extra)."""
+    """Steps of the SB3 baseline (0 skips it; it also needs the sb3-pyg extra)."""
     sb3_threads: int = 1
     """torch threads of the SB3 baseline (1 was its fastest on this 2-core machine)."""
     seed: int = 0
