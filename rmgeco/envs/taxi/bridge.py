@@ -20,10 +20,7 @@ from gymnasium import spaces
 from rmgeco.envs.adapter_support import ParamsKey
 from rmgeco.envs.taxi.multi_taxi import MultiTaxi
 from rmgeco.envs.taxi.observe import symbolic_bounds
-from rmgeco.envs.taxi.options import TaxiOptions
 from rmgeco.envs.taxi.types import EVENT_NAMES, NUM_EVENTS, EnvParams, ObservationType, TaxiConfig
-
-OPTION_NAMES = frozenset(TaxiOptions.__dataclass_fields__)
 
 HostObservation = np.ndarray | dict[str, np.ndarray]
 
@@ -56,16 +53,6 @@ def observation_space(env: MultiTaxi, params: EnvParams) -> spaces.Space:
     if config.observation_type == ObservationType.IMAGE:
         return image
     return spaces.Dict({"symbolic": symbolic, "image": image})
-
-
-def taxi_options(options: dict[str, Any]) -> TaxiOptions:
-    """Options from keywords, naming the unknown ones (a typo would otherwise be a bare TypeError)."""
-    unknown = sorted(set(options) - OPTION_NAMES)
-    if unknown:
-        raise TypeError(
-            f"unknown option(s) {unknown}; the options are the fields of rmgeco.TaxiOptions: {', '.join(sorted(OPTION_NAMES))}"
-        )
-    return TaxiOptions(**options)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -13,7 +13,7 @@ import numpy as np
 from rmgeco.envs.taxi.build import build
 from rmgeco.envs.taxi.dynamics import step_state
 from rmgeco.envs.taxi.observe import observation_meanings, observe
-from rmgeco.envs.taxi.options import TaxiOptions
+from rmgeco.envs.taxi.options import TaxiOptions, taxi_options
 from rmgeco.envs.taxi.render import render_ansi, render_rgb
 from rmgeco.envs.taxi.reset import reset_state
 from rmgeco.envs.taxi.state import EnvState
@@ -164,8 +164,9 @@ def make_env(options: TaxiOptions | None = None, **kwargs: Any) -> tuple[MultiTa
     >>> obs, state = env.reset(jax.random.key(0), params)
     """
     if options is None:
-        options = TaxiOptions(**kwargs)
+        options = taxi_options(kwargs)
     elif kwargs:
+        taxi_options(kwargs)  # names an unknown keyword
         options = dataclasses.replace(options, **kwargs)
     config, params = build(options)
     return MultiTaxi(config), params

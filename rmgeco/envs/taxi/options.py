@@ -143,6 +143,21 @@ def per_taxi(name: str, value: Any) -> list[tuple[str, Any]]:
     return [(name, value)]
 
 
+OPTION_NAMES = frozenset(TaxiOptions.__dataclass_fields__)
+"""The option names: the fields of :class:`TaxiOptions`."""
+
+
+def taxi_options(options: Mapping[str, Any]) -> TaxiOptions:
+    """Options from keywords, naming the unknown ones (a typo would otherwise be a bare
+    ``TypeError`` without the allowed names)."""
+    unknown = sorted(set(options) - OPTION_NAMES)
+    if unknown:
+        raise TypeError(
+            f"unknown option(s) {unknown}; the options are the fields of rmgeco.TaxiOptions: {', '.join(sorted(OPTION_NAMES))}"
+        )
+    return TaxiOptions(**options)
+
+
 def check_options(options: TaxiOptions) -> None:
     """Check the type, range and finiteness of every option that needs no map.
 

@@ -19,10 +19,10 @@ from rmgeco.envs.taxi.bridge import (
     programs,
     render_state,
     seed_words,
-    taxi_options,
     to_host,
 )
 from rmgeco.envs.taxi.multi_taxi import make_env
+from rmgeco.envs.taxi.options import taxi_options
 
 
 class MultiTaxiParallelEnv(ParallelEnv[str, HostObservation, int]):

@@ -9,7 +9,6 @@ signal (``Event.OBJECTIVE``) and the exact optimum (`rmgeco.envs.taxi.optimum`).
 
 from __future__ import annotations
 
-import dataclasses
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -23,13 +22,11 @@ from rmgeco.core.task import ReturnBounds
 from rmgeco.envs.taxi.labels import LabelFn
 from rmgeco.envs.taxi.multi_taxi import MultiTaxi, make_env
 from rmgeco.envs.taxi.optimum import optimal_return
-from rmgeco.envs.taxi.options import TaxiOptions
+from rmgeco.envs.taxi.options import OPTION_NAMES
 from rmgeco.envs.taxi.sectors import SectorSize
 from rmgeco.envs.taxi.settings import TaskSetting, get_setting
 from rmgeco.envs.taxi.state import EnvState
 from rmgeco.envs.taxi.types import EnvParams, Event
-
-OPTION_NAMES = frozenset(f.name for f in dataclasses.fields(TaxiOptions))
 
 
 def _taxi0(tree: Any) -> Any:

@@ -23,10 +23,10 @@ from rmgeco.envs.taxi.bridge import (
     seed_words,
     split_observation,
     split_raw,
-    taxi_options,
 )
 from rmgeco.envs.taxi.bridge import observation_space as taxi_observation_space
 from rmgeco.envs.taxi.multi_taxi import AutoReset, MultiTaxi, make_env
+from rmgeco.envs.taxi.options import taxi_options
 from rmgeco.envs.taxi.types import EnvParams
 
 

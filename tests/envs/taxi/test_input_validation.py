@@ -269,3 +269,15 @@ def test_any_values_build_or_raise_value_error(options: dict[str, Any]) -> None:
         build(TaxiOptions(**options))
     except ValueError as error:
         assert str(error)
+
+
+def test_an_unknown_keyword_is_named_with_the_allowed_options() -> None:
+    from rmgeco.envs.taxi import make_env
+
+    allowed = (
+        r"; the options are the fields of rmgeco.TaxiOptions: can_collide, .*, taxi_start_cells$"
+    )
+    with pytest.raises(TypeError, match=r"^unknown option\(s\) \['bogus'\]" + allowed):
+        make_env(bogus=1)
+    with pytest.raises(TypeError, match=r"^unknown option\(s\) \['max_step'\]"):
+        make_env(TaxiOptions(domain_map=SMALL), max_step=10)
