@@ -5,7 +5,7 @@ atomic.
 Whatever a file holds, :func:`load` gives a machine or raises
 :class:`RewardMachineFormatError` (a :class:`rmgeco.rm.machine.RewardMachineError`) naming
 the file, where in it, and what is allowed; the limits on states, formulas and nesting are
-in the format modules (``MAX_STATES``) and `rmgeco.rm.formula` (``MAX_FORMULA_DEPTH``,
+in the format modules (``MAX_STATES``, ``MAX_FILE_CHARS``) and `rmgeco.rm.formula` (``MAX_FORMULA_DEPTH``,
 ``MAX_DNF_TERMS``)."""
 
 from __future__ import annotations
@@ -18,8 +18,10 @@ from rmgeco.atomic import write_text_atomic
 from rmgeco.rm.json_format import (
     JSON_FORMAT,
     JSON_VERSION,
+    MAX_FILE_CHARS,
     MAX_STATES,
     RewardMachineFormatError,
+    check_length,
     from_json,
     read_json,
     to_json,
@@ -30,6 +32,7 @@ from rmgeco.rm.text_format import Overlap, overlap_mode, read_text, write_text
 __all__ = [
     "JSON_FORMAT",
     "JSON_VERSION",
+    "MAX_FILE_CHARS",
     "MAX_STATES",
     "Overlap",
     "RewardMachineFormatError",
@@ -58,6 +61,9 @@ def load(
     mode = overlap_mode(overlap)
     if kind == "json" and mode != Overlap.STRICT:
         raise ValueError(f"{path}: overlap={overlap!r} is for .txt files; JSON files are strict")
+    size = path.stat().st_size
+    if size > 4 * MAX_FILE_CHARS:  # more characters than allowed, whatever the encoding
+        check_length(size, str(path))
     try:
         text = path.read_text(encoding="utf-8")
     except UnicodeDecodeError as error:

@@ -33,6 +33,10 @@ JSON_FORMAT, JSON_VERSION = "rmgeco.reward_machine", 1
 OPTIONAL_KEYS = ("num_states", "propositions", "state_names", "no_match", "state_formulas")
 MAX_STATES = 10_000
 """State ids that files may use are ``0..MAX_STATES - 1`` (both formats)."""
+MAX_FILE_CHARS = 1_000_000
+"""Machine texts (both formats) are at most this long, checked before parsing, whose time
+grows with the length (a few seconds per million characters of edge lines on a 2-core CPU;
+a machine of 18 states and 88 edges is 4,000)."""
 EDGE_KEYS = ("source", "target", "formula", "reward")
 
 _repr = reprlib.Repr()  # short, depth-limited values in messages
@@ -91,7 +95,17 @@ def optional_fields(machine: RewardMachine) -> dict[str, Any]:
 
 def read_json(text: str, *, source: str = "") -> RewardMachine:
     """A machine from JSON text; ``source`` (a file name) prefixes error messages."""
+    check_length(len(text), source)
     return from_json(decode_json(text, source), source=source)
+
+
+def check_length(chars: int, source: str = "") -> None:
+    """Refuse a machine text longer than :data:`MAX_FILE_CHARS`, before parsing it."""
+    if chars > MAX_FILE_CHARS:
+        raise RewardMachineFormatError(
+            f"{chars:,} characters; a machine file is at most MAX_FILE_CHARS = {MAX_FILE_CHARS:,}",
+            source,
+        )
 
 
 def decode_json(text: str, source: str = "", line: int | None = None, what: str = "JSON") -> Any:
@@ -142,6 +156,9 @@ def _from_json(data: Any) -> RewardMachine:
     terminals = [
         state_id(t, f"terminals[{i}]") for i, t in enumerate(_list(data["terminals"], "terminals"))
     ]
+    repeated = sorted({t for t in terminals if terminals.count(t) > 1})
+    if repeated:
+        raise RewardMachineFormatError(f"terminals: {repeated} listed more than once")
     optional = optional_from_json(data)
     return RewardMachine.build(edges, initial=initial, terminals=terminals, **optional)
 

@@ -6,8 +6,9 @@ may join the same pair of states. At each step the label (the set of true propos
 selects the one edge out of the current state whose formula holds.
 
 Determinism is checked on the formulas' DNFs, each refused (:class:`RewardMachineError`)
-past :data:`rmgeco.rm.formula.MAX_DNF_TERMS` terms, so that the check takes time bounded
-by the machine's size.
+past :data:`rmgeco.rm.formula.MAX_DNF_TERMS` terms, pair by pair of the edges out of a state,
+which are at most :data:`MAX_EDGES_PER_STATE`: the check's time is bounded by the machine's
+size (quadratic in edges per state, so a file of 8,000 edges out of one state took 15 s).
 """
 
 from __future__ import annotations
@@ -28,6 +29,9 @@ from rmgeco.rm.formula import (
     to_dnf,
 )
 from rmgeco.rm.formula import propositions as propositions_of
+
+MAX_EDGES_PER_STATE = 256
+"""Edges out of one state (the literature's machines have at most a dozen)."""
 
 
 class RewardMachineError(ValueError):
@@ -263,10 +267,22 @@ def _check_deterministic(machine: RewardMachine) -> None:
     by_source: dict[int, list[Edge]] = {}
     for edge in machine.edges:
         by_source.setdefault(edge.source, []).append(edge)
-    for edges in by_source.values():
+    for source, edges in by_source.items():
+        if len(edges) > MAX_EDGES_PER_STATE:
+            raise RewardMachineError(f"{len(edges)} edges leave state {source}; at most "
+                                     f"MAX_EDGES_PER_STATE = {MAX_EDGES_PER_STATE}")  # fmt: skip
         if len({(e.target, e.reward) for e in edges}) < 2:
             continue  # one outcome: overlaps are harmless
         dnfs = [_bounded_dnf(e) for e in edges]  # once per edge, not once per pair
+        # Edges of one outcome may overlap: only outcomes' term sets need comparing, and
+        # edges pair by pair only to name the first clash in file order.
+        outcomes: dict[tuple[int, float], set[Term]] = {}
+        for edge, dnf in zip(edges, dnfs, strict=True):
+            outcomes.setdefault((edge.target, edge.reward), set()).update(dnf)
+        terms = [list(t) for t in outcomes.values()]
+        if not any(terms_overlap(terms[a], terms[b])
+                   for a in range(len(terms)) for b in range(a + 1, len(terms))):  # fmt: skip
+            continue
         for i, first in enumerate(edges):
             for j in range(i + 1, len(edges)):
                 second = edges[j]

@@ -11,9 +11,10 @@ Blank lines and ``#`` comments are allowed; a reward is a finite number or
 ``ConstantRewardFunction(number)`` (other reward functions, such as the MuJoCo tasks'
 ``RewardControl()``, are refused: rewards here are constants). States are integers below
 :data:`rmgeco.rm.json_format.MAX_STATES` (10,000), so that a short file cannot make a huge
-machine. Lines are read by a small ASCII tokenizer, never ``eval``.
+machine, and a text is at most :data:`rmgeco.rm.json_format.MAX_FILE_CHARS` long (checked
+before parsing). A terminal state listed twice is an error. Lines are read by a small ASCII tokenizer, never ``eval``.
 That project's loader keeps one edge per state pair and merges terminal states; here several
-edges per pair and several distinct terminals are kept. Fields the format has no place for
+edges per pair and several distinct terminals are kept, and a repeated one is refused. Fields the format has no place for
 (an alphabet other than the sorted mentioned propositions, extra states, state names, the
 no-match policy, state formulas) go on one ``# rmgeco: {json}`` comment line, written only
 when needed, so a plain machine's file stays readable by that project (with
@@ -54,6 +55,7 @@ from rmgeco.rm.json_format import (
     MAX_STATES,
     OPTIONAL_KEYS,
     RewardMachineFormatError,
+    check_length,
     decode_json,
     optional_fields,
     optional_from_json,
@@ -172,9 +174,13 @@ class _Line:
 def _terminals(line: _Line) -> list[int]:
     """``[3]``, ``[3, 4]`` or ``[]``."""
     line.punct("[", "the list of terminal states such as [3]")
-    states = []
+    states: list[int] = []
     while line.peek().text != "]":
-        states.append(line.state("a terminal state (an integer) or ']'"))
+        column = line.peek().column
+        state = line.state("a terminal state (an integer) or ']'")
+        if state in states:
+            raise line.fail(f"terminal state {state} is listed twice", column)
+        states.append(state)
         if line.peek().text != "]":
             line.punct(",", "',' or ']'")
     line.punct("]")
@@ -285,6 +291,7 @@ def read_text(
     :class:`RewardMachineFormatError` naming the line and what was expected.
     """
     mode = overlap_mode(overlap)
+    check_length(len(text), source)
     header: list[Any] = []
     edges: list[_RawEdge] = []
     edge_lines: list[int] = []

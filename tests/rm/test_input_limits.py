@@ -11,6 +11,7 @@ import pytest
 
 from rmgeco.rm.formula import MAX_DNF_TERMS, MAX_FORMULA_DEPTH, FormulaError, parse, to_dnf
 from rmgeco.rm.io import (
+    MAX_FILE_CHARS,
     MAX_STATES,
     RewardMachineFormatError,
     from_json,
@@ -18,7 +19,7 @@ from rmgeco.rm.io import (
     read_json,
     read_text,
 )
-from rmgeco.rm.machine import RewardMachine, RewardMachineError
+from rmgeco.rm.machine import MAX_EDGES_PER_STATE, RewardMachine, RewardMachineError
 
 EDGE = {"source": 0, "target": 1, "formula": "a", "reward": 1}
 GOOD: dict[str, Any] = {"initial": 0, "terminals": [1], "edges": [EDGE]}
@@ -247,3 +248,43 @@ def test_text_state_ids_are_capped(tmp_path: Path):
 def test_text_is_ascii(text: str):
     with pytest.raises(RewardMachineFormatError, match="unexpected character"):
         read_text(text)
+
+
+# ---------------------------------------------------------------- issue 25: repeats, sizes
+
+
+def test_a_terminal_state_listed_twice_is_refused_in_both_formats() -> None:
+    with pytest.raises(
+        RewardMachineFormatError, match="terminal state 1 is listed twice"
+    ) as caught:
+        read_text("0\n[1, 1]\n(0, 1, 'a', 1)\n", source="task.txt")
+    assert (caught.value.line, caught.value.column) == (2, 5)
+    data = {**GOOD, "terminals": [1, 1]}
+    with pytest.raises(RewardMachineFormatError, match=r"^task.json: terminals: \[1\] listed more"):
+        read_json(json.dumps(data), source="task.json")
+
+
+def test_a_file_past_the_size_cap_is_refused_before_parsing(tmp_path) -> None:
+    edges = "(0, 0, '!a', 0)\n" * (MAX_FILE_CHARS // 16 + 1)
+    start = time.perf_counter()
+    with pytest.raises(
+        RewardMachineFormatError, match=f"at most MAX_FILE_CHARS = {MAX_FILE_CHARS:,}"
+    ):
+        read_text("0\n[1]\n(0, 1, 'a', 1)\n" + edges, source="task.txt")
+    with pytest.raises(RewardMachineFormatError, match=r"^task\.json: 1,000,0"):
+        read_json(" " * MAX_FILE_CHARS + "{}", source="task.json")
+    path = tmp_path / "huge.txt"
+    path.write_text("0\n[1]\n" + " " * (4 * MAX_FILE_CHARS))
+    with pytest.raises(RewardMachineFormatError, match=f"^{path}: 4,000,00"):
+        load(path)
+    assert time.perf_counter() - start < 1.0
+
+
+def test_edges_out_of_one_state_are_capped_and_repeats_are_checked_quickly() -> None:
+    many = [(0, 0, "!a", 0.0)] * (MAX_EDGES_PER_STATE + 1) + [(0, 1, "a", 1.0)]
+    with pytest.raises(RewardMachineError, match=f"{MAX_EDGES_PER_STATE + 2} edges leave state 0"):
+        RewardMachine.build(many, terminals=[1])
+    # At the cap, edges of one outcome are compared as one set of terms, not pair by pair.
+    start = time.perf_counter()
+    RewardMachine.build(many[2:], terminals=[1])
+    assert time.perf_counter() - start < 1.0
