@@ -9,6 +9,7 @@ and what is allowed.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import re
@@ -19,6 +20,9 @@ FORMAT = "rmgeco.contexts/1"
 KEYS = ("format", "space", "setting", "resolution", "seed", "options", "env_options", "source",
         "target")  # fmt: skip
 """The keys of a context-set file, each required."""
+CHECKSUM = "checksum"
+"""The optional key of a saved set's digest of its other fields: a file edited by hand (its
+setting, its space, a context) no longer matches it. Hand-written files have none."""
 OLD_KEYS = {"sector_size": "resolution"}
 """Keys files written before 2026-12-21 used, read as their new names."""
 MAX_DEPTH = 32
@@ -130,6 +134,21 @@ def _kind(value: Any) -> str:
     return kinds.get(type(value), "number")
 
 
+def content_checksum(tree: dict[str, Any]) -> str:
+    """The digest of a JSON tree as read back (keys sorted, so order-free): 16 hex digits."""
+    canonical = json.dumps(tree, sort_keys=True, separators=(",", ":"), ensure_ascii=False)
+    return hashlib.sha256(canonical.encode("utf-8")).hexdigest()[:16]
+
+
+def _check_checksum(data: dict[str, Any], name: str) -> None:
+    recorded = data[CHECKSUM]
+    if recorded != content_checksum({k: v for k, v in data.items() if k != CHECKSUM}):
+        raise file_error(name, CHECKSUM, f"{reprlib.repr(recorded)} does not match the file: a "
+                         "field was changed after rmgeco wrote it (its setting, its space, a "
+                         "context); draw the set again (rmgeco contexts sample), or delete the "
+                         f"{CHECKSUM!r} key to keep the edit")  # fmt: skip
+
+
 def resolution_of(data: dict[str, Any]) -> Any:
     """The file's RM resolution, under its new key or the one older files used."""
     return data["resolution"] if "resolution" in data else data["sector_size"]
@@ -142,7 +161,9 @@ def check_fields(data: dict[str, Any], name: str, tasks: list[str]) -> None:
         raise file_error(
             name, "format", f"{data.get('format')!r}: not a context set; need {FORMAT!r}"
         )
-    data = {OLD_KEYS.get(k, k): v for k, v in data.items()}
+    if CHECKSUM in data:
+        _check_checksum(data, name)
+    data = {OLD_KEYS.get(k, k): v for k, v in data.items() if k != CHECKSUM}
     unknown = [k for k in data if k not in KEYS]
     if unknown:
         raise file_error(name, unknown[0], f"unknown key; allowed: {', '.join(KEYS)}")

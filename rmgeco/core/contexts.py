@@ -19,7 +19,7 @@ import numpy as np
 
 from rmgeco.atomic import write_text_atomic
 from rmgeco.core.context import Context, stack_params
-from rmgeco.core.context_file import FORMAT
+from rmgeco.core.context_file import CHECKSUM, FORMAT, content_checksum
 from rmgeco.core.task import Resolution, Task
 from rmgeco.rm.machine import RewardMachine
 
@@ -65,9 +65,11 @@ class ContextSet:
         """The environment (static config) every context of the set runs in."""
         return self.task.env
 
-    def to_json(self) -> str:
+    def to_json(self, checksum: bool = False) -> str:
         """A readable JSON text of the set: the shared options and each context's
-        description; machines and params are rebuilt from them on load."""
+        description; machines and params are rebuilt from them on load. With ``checksum``
+        (as :meth:`save` writes files), a digest of the rest, so that a reader notices a
+        file edited by hand."""
         data = {
             "format": FORMAT,
             "space": self.space,
@@ -79,11 +81,15 @@ class ContextSet:
             "source": [c.description for c in self.source],
             "target": [c.description for c in self.target],
         }
-        return _dumps(_encode(data)) + "\n"
+        encoded = _encode(data)
+        if checksum:  # of the tree as a reader gets it back
+            encoded[CHECKSUM] = content_checksum(json.loads(_dumps(encoded)))
+        return _dumps(encoded) + "\n"
 
     def save(self, path: str | Path) -> None:
-        """Write atomically: a temporary file in the same folder, then a rename."""
-        write_text_atomic(path, self.to_json())
+        """Write atomically (a temporary file in the same folder, then a rename), with the
+        checksum."""
+        write_text_atomic(path, self.to_json(checksum=True))
 
 
 class ContextSpace(Protocol):

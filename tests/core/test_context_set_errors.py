@@ -206,3 +206,21 @@ def test_a_file_written_with_the_old_resolution_key_loads_as_the_same_set() -> N
     data["sector_size"] = data.pop("resolution")
     old = context_set_from_json(json.dumps(data))
     assert old.resolution == data["sector_size"] and old.to_json() == text
+
+
+@pytest.mark.parametrize(
+    ("key", "value"), [("setting", "ap"), ("space", "no-such-space"), ("seed", 7)]
+)
+def test_a_saved_file_edited_by_hand_is_refused(tmp_path: Path, key: str, value: Any) -> None:
+    path = tmp_path / "x.json"
+    get_context_space("fixed-entities").sample("pd", 1, 1, seed=0).save(path)
+    assert load_context_set(path).setting == "pd"  # as written, it loads
+    data = json.loads(path.read_text())
+    data[key] = value
+    path.write_text(json.dumps(data))
+    with pytest.raises(ContextSetError, match=f"^{re.escape(str(path))}: checksum: '[0-9a-f]{{16}}' "
+                                              "does not match the file: a field was changed"):  # fmt: skip
+        load_context_set(path)
+    del data["checksum"]  # the user keeps the edit
+    path.write_text(json.dumps(data))
+    assert getattr(load_context_set(path), key) == value
