@@ -45,13 +45,24 @@ def _play(args: list[str]) -> int:
     return 0
 
 
+def _subcommand(command: str, args: list[str], choices: tuple[str, ...], usage: str) -> int | None:
+    """None when ``args`` start with one of ``choices``; else the exit status, after the usage
+    (on stdout for ``--help``) or an error naming what was given and what is allowed."""
+    if args and args[0] in choices:
+        return None
+    if args and args[0] in {"-h", "--help"}:
+        print(usage)
+        return 0
+    problem = (f"unknown subcommand {args[0]!r}; allowed: {', '.join(choices)}" if args
+               else f"a subcommand is needed: {', '.join(choices)}")  # fmt: skip
+    print(f"rmgeco {command}: error: {problem}\n{usage}", file=sys.stderr)
+    return 2
+
+
 def _bench(args: list[str]) -> int:
-    if not args or args[0] not in {"env", "train"}:
-        print(
-            "usage: rmgeco bench {env,train} [--json] [options]; `rmgeco bench env --help`",
-            file=sys.stderr,
-        )
-        return 2
+    usage = "usage: rmgeco bench {env,train} [--json] [options]; `rmgeco bench env --help`"
+    if (status := _subcommand("bench", args, ("env", "train"), usage)) is not None:
+        return status
     # Split the work over one XLA host device per core; the flag must precede JAX's start.
     os.environ.setdefault("XLA_FLAGS", f"--xla_force_host_platform_device_count={os.cpu_count()}")
     as_json = "--json" in args
@@ -137,9 +148,9 @@ def _latent(args: list[str]) -> int:
 
 
 def _rm(args: list[str]) -> int:
-    if not args or args[0] != "show":
-        print("usage: rmgeco rm show [options]; `rmgeco rm show --help`", file=sys.stderr)
-        return 2
+    usage = "usage: rmgeco rm show [options]; `rmgeco rm show --help`"
+    if (status := _subcommand("rm", args, ("show",), usage)) is not None:
+        return status
     from rmgeco.commands.rm_show import RMShowConfig, show
     from rmgeco.core.registry import listing
 
@@ -154,12 +165,9 @@ def _rm(args: list[str]) -> int:
 
 
 def _contexts(args: list[str]) -> int:
-    if not args or args[0] != "sample":
-        print(
-            "usage: rmgeco contexts sample [options]; `rmgeco contexts sample --help`",
-            file=sys.stderr,
-        )
-        return 2
+    usage = "usage: rmgeco contexts sample [options]; `rmgeco contexts sample --help`"
+    if (status := _subcommand("contexts", args, ("sample",), usage)) is not None:
+        return status
     from rmgeco.commands.contexts_sample import ContextsSampleConfig, sample
     from rmgeco.core.registry import listing
 

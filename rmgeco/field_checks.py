@@ -26,11 +26,12 @@ def _fail(owner: str, name: str, value: Any, allowed: str) -> ValueError:
 def check_fields(
     config: Any, owner: str, *,
     counts: Iterable[str] = (), nonnegative_counts: Iterable[str] = (),
-    fractions: Iterable[str] = (), positive: Iterable[str] = (), finite: Iterable[str] = (),
-    widths: Iterable[str] = (),
+    fractions: Iterable[str] = (), step_sizes: Iterable[str] = (), positive: Iterable[str] = (),
+    finite: Iterable[str] = (), widths: Iterable[str] = (),
 ) -> None:  # fmt: skip
     """Check ``config``'s fields: ``counts`` ints >= 1, ``nonnegative_counts`` ints >= 0,
-    ``fractions`` finite numbers in [0, 1], ``positive`` finite numbers > 0, ``finite``
+    ``fractions`` finite numbers in [0, 1], ``step_sizes`` in (0, 1] (a step of 0 learns
+    nothing), ``positive`` finite numbers > 0, ``finite``
     finite numbers, ``widths`` non-empty tuples of ints >= 1 (layer widths)."""
     for name in counts:
         value = getattr(config, name)
@@ -44,6 +45,10 @@ def check_fields(
         value = getattr(config, name)
         if not _is_number(value) or not 0.0 <= value <= 1.0:  # NaN fails both comparisons
             raise _fail(owner, name, value, "a number in [0, 1]")
+    for name in step_sizes:
+        value = getattr(config, name)
+        if not _is_number(value) or not 0.0 < value <= 1.0:
+            raise _fail(owner, name, value, "a number in (0, 1]; 0 learns nothing")
     for name in positive:
         value = getattr(config, name)
         if not _is_number(value) or not math.isfinite(value) or value <= 0:

@@ -96,6 +96,25 @@ def test_cli_unknown_command(capsys):
     assert "unknown command 'fly'" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize(
+    ("args", "error"),
+    [
+        (["rm", "shwo"], "rmgeco rm: error: unknown subcommand 'shwo'; allowed: show\nusage:"),
+        (["rm"], "rmgeco rm: error: a subcommand is needed: show\nusage: rmgeco rm show"),
+        (
+            ["contexts", "draw"],
+            "rmgeco contexts: error: unknown subcommand 'draw'; allowed: sample",
+        ),
+        (["bench", "gpu"], "rmgeco bench: error: unknown subcommand 'gpu'; allowed: env, train"),
+    ],
+)
+def test_an_unknown_or_missing_subcommand_is_named(capsys, args, error):
+    assert main(args) == 2
+    assert capsys.readouterr().err.startswith(error)
+    assert main([args[0], "--help"]) == 0
+    assert capsys.readouterr().out.startswith(f"usage: rmgeco {args[0]} ")
+
+
 def test_bench_env_prints_one_json_object(capsys):
     sizes = [
         "--batch-size",

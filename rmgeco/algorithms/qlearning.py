@@ -51,8 +51,8 @@ class QLearningConfig:
     """Bootstrap the TD target through truncation (timeouts); False treats them as terminal."""
 
     def __post_init__(self) -> None:
-        check_fields(self, "qlearning", fractions=("learning_rate", "gamma", "epsilon"),
-                     finite=("q_init", "reward_scale"))  # fmt: skip
+        check_fields(self, "qlearning", step_sizes=("learning_rate",),
+                     fractions=("gamma", "epsilon"), finite=("q_init", "reward_scale"))  # fmt: skip
 
 
 class QTable(nn.Module):

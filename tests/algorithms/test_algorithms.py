@@ -153,6 +153,11 @@ def test_algorithms_are_made_from_their_configs_and_bad_ones_are_refused():
         TrainConfig(algo=PQNConfig(), eval_interval=1050, total_steps=1050)
     with pytest.raises(ValueError, match="must divide the rollout"):
         PQNConfig(num_envs=3, rollout_length=3, num_minibatches=2)
+    for rate in (0.0, -0.1, 1.5, float("nan"), True):
+        with pytest.raises(
+            ValueError, match=r"^qlearning learning_rate=.*: a number in \(0, 1\]; 0 learns"
+        ):
+            QLearningConfig(learning_rate=rate)
 
 
 def _final_success(results) -> list[float]:
