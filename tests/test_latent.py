@@ -169,6 +169,10 @@ def test_latent_refuses_what_it_cannot_read(
     assert "--seed 2: the run has seeds 0..1" in capsys.readouterr().err
     assert main(["latent", str(geco_run), "--max-points", "0"]) == 2
     assert "--max-points 0: at least 1" in capsys.readouterr().err
+    out = tmp_path / "pictures"
+    assert main(["latent", str(geco_run), "--out", str(out), "--formats", "png", "bmpx"]) == 2
+    assert "--formats bmpx: not a picture format matplotlib writes" in capsys.readouterr().err
+    assert not out.exists()  # nothing left behind
 
 
 def test_umap_projection_when_the_extra_is_installed() -> None:

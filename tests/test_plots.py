@@ -158,6 +158,17 @@ def test_missing_evals_is_a_clear_error(tmp_path: Path) -> None:
         plot_store(tmp_path / "absent")
 
 
+def test_bad_formats_are_refused_before_anything_is_written(tmp_path: Path) -> None:
+    build(tmp_path / "s", *FIG6)
+    with pytest.raises(
+        ValueError, match=r"^--formats jpeg2000: not a picture format .*allowed: .*png"
+    ):
+        plot_store(tmp_path / "s", formats=("png", "jpeg2000"))
+    with pytest.raises(ValueError, match=r"^--formats: none given; give one or more of"):
+        plot_store(tmp_path / "s", formats=())
+    assert not (tmp_path / "s" / "plots").exists()
+
+
 def test_without_metrics_only_curves(tmp_path: Path) -> None:
     build(tmp_path / "s", *FIG6)
     assert [p.name for p in plot_store(tmp_path / "s", formats=("png",))] == ["curves.png"]

@@ -26,7 +26,7 @@ from typing import Any, Literal
 import tyro
 
 from rmgeco.atomic import write_text_atomic
-from rmgeco.experiments.plots import save_figure
+from rmgeco.experiments.plots import check_formats, save_figure
 from rmgeco.experiments.store import unit_file_name
 from rmgeco.latent.figures import scatter_figure
 from rmgeco.latent.points import NONE, Points, gnn_points, q_points
@@ -65,6 +65,7 @@ def run_latent(command: LatentCommand) -> tuple[list[Path], str]:
     """Compute, project, draw and save; the files written and a short report."""
     if command.max_points < 1:
         raise ValueError(f"--max-points {command.max_points}: at least 1")
+    check_formats(command.formats)
     run = load_trained(command.run, command.seed, command.unit)
     methods = METHODS[command.method]
     kinds: dict[str, Points] = {}

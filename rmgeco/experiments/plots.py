@@ -203,6 +203,20 @@ def metrics_figure(
     return fig
 
 
+def check_formats(formats: Sequence[str]) -> None:
+    """Refuse, before anything is drawn or written, an empty list of picture formats or one
+    that matplotlib cannot write."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    allowed = sorted(FigureCanvasBase.get_supported_filetypes())
+    if not formats:
+        raise ValueError(f"--formats: none given; give one or more of {', '.join(allowed)}")
+    unknown = [f for f in formats if f not in allowed]
+    if unknown:
+        raise ValueError(f"--formats {' '.join(unknown)}: not a picture format matplotlib "
+                         f"writes; allowed: {', '.join(allowed)}")  # fmt: skip
+
+
 def save_figure(fig: Figure, path: Path, fmt: str) -> Path:
     """Write ``fig`` to ``path`` in format ``fmt`` atomically (a PDF without its date, so the
     same figure gives the same bytes)."""
@@ -236,6 +250,7 @@ def plot_store(
     ``per_context`` adds ``contexts__<variant>``, the curves of every context
     (:mod:`rmgeco.experiments.context_plots`)."""
     folder = Path(folder)
+    check_formats(formats)
     if not (folder / EVALS).is_file():
         raise ValueError(f"{folder} has no {EVALS}: run `rmgeco reproduce <preset> --out "
                          f"{folder}` (or `rmgeco transfer ... --out {folder}`) first")  # fmt: skip
