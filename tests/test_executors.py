@@ -6,6 +6,7 @@ from __future__ import annotations
 import os
 import re
 import signal
+import socket
 import subprocess
 import sys
 import threading
@@ -202,3 +203,37 @@ def test_a_killed_ray_driver_resumes_to_the_same_results(
     assert resumed_from is not None, resumed.stdout
     assert done <= int(resumed_from[1]) < int(resumed_from[2]) == len(plan(TINY))
     _same(tiny_store, out)
+
+
+def test_requests_no_cluster_could_grant_are_refused_before_anything_runs() -> None:
+    pytest.importorskip("ray", reason="the ray extra is not installed")
+    from rmgeco.experiments.ray_executor import check_reachable, check_resources
+
+    two_cpus = {"CPU": 2.0, "memory": 1e9}
+    check_resources(ExecutorOptions("ray", unit_cpus=2.0), two_cpus)  # fits
+    with pytest.raises(ValueError, match=r"^--unit-cpus 4: each run asks for 4 CPUs, and the "
+                                         "cluster has 2; no run could ever start"):  # fmt: skip
+        check_resources(ExecutorOptions("ray", unit_cpus=4.0), two_cpus)
+    with pytest.raises(ValueError, match=r"^--unit-gpus 1: each run asks for 1 GPUs, and the "
+                                         "cluster has 0"):  # fmt: skip
+        check_resources(ExecutorOptions("ray", unit_gpus=1.0), two_cpus)
+    with socket.socket() as closed:  # a port nothing listens on: bound, never listening
+        closed.bind(("127.0.0.1", 0))
+        port = closed.getsockname()[1]
+        for address in (f"127.0.0.1:{port}", f"ray://127.0.0.1:{port}"):
+            with pytest.raises(ValueError, match=f"^--ray-address {re.escape(address)}: nothing "
+                                                 "answers there"):  # fmt: skip
+                check_reachable(address, timeout=2.0)
+    check_reachable("auto")  # Ray's to resolve
+
+
+@pytest.mark.slow
+@pytest.mark.xdist_group("tiny_study")
+def test_a_ray_study_asking_for_more_than_the_cluster_has_is_refused(
+    local_cluster, tmp_path: Path
+) -> None:
+    executor = make_executor(ExecutorOptions("ray", unit_cpus=3.0))  # the cluster has 2
+    started = time.monotonic()
+    with pytest.raises(ValueError, match=r"^--unit-cpus 3: .* the cluster has 2"):
+        run_study(TINY, tmp_path / "study", report=lambda _: None, executor=executor)
+    assert time.monotonic() - started < 30 and not list(tmp_path.glob("study/units/*"))

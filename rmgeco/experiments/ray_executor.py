@@ -20,6 +20,11 @@ JAX under Ray:
 - A worker keeps its compiled programs between the units it runs (:class:`~rmgeco.
   experiments.programs.Programs`), as the local executor does.
 
+Requests that could never be met are refused before anything is submitted (Ray would wait
+for them forever, without a word): a unit asking for more CPUs or GPUs than the cluster has,
+and an address (``host:port``, ``ray://host:port``) where nothing answers within
+:data:`CONNECT_SECONDS`.
+
 Faults: a unit whose worker dies (killed, out of memory, node lost) is started again, up to
 ``unit_retries`` times; a retry redoes the unit from its seeds, so the study ends the same.
 A unit that fails with an error fails the study (the other tasks are cancelled); the units
@@ -30,6 +35,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import socket
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -41,6 +47,9 @@ from rmgeco.experiments.store import ResultsStore
 from rmgeco.experiments.study_config import ExperimentConfig
 from rmgeco.experiments.units import Unit, run_unit
 from rmgeco.training.setup import Shapes
+
+CONNECT_SECONDS = 10.0
+"""How long :meth:`RayExecutor.start` waits for a cluster's address to answer."""
 
 _WORKER_PROGRAMS = Programs()
 """In a worker process: the programs its units built, reused by its next units."""
@@ -101,6 +110,8 @@ class RayExecutor:
         if address is not None and options.ray_cpus is not None:
             raise ValueError(f"--ray-cpus {options.ray_cpus}: sizes a local cluster; the "
                              f"cluster at {address} has its own")  # fmt: skip
+        if address is not None:
+            check_reachable(address)
         ray.init(address=address, num_cpus=options.ray_cpus, include_dashboard=False,
                  runtime_env={"env_vars": worker_env(options)}, logging_level="warning")  # fmt: skip
         return cls(options, started_here=True)
@@ -110,6 +121,7 @@ class RayExecutor:
         shapes: dict[str, Shapes], events: Path | None, progress: StudyProgress,
     ) -> None:  # fmt: skip
         ray = _ray()
+        check_resources(self.options, ray.cluster_resources())
         task = ray.remote(run_unit_task).options(
             num_cpus=self.options.unit_cpus, num_gpus=self.options.unit_gpus,
             max_retries=self.options.unit_retries, retry_exceptions=False,
@@ -135,3 +147,28 @@ class RayExecutor:
         finally:
             if self.started_here:
                 ray.shutdown()
+
+
+def check_reachable(address: str, timeout: float = CONNECT_SECONDS) -> None:
+    """Refuse a ``host:port`` (or ``ray://host:port``) address where nothing answers; other
+    forms (``auto``, ``local``) are Ray's to resolve."""
+    where = address.removeprefix("ray://")
+    host, _, port = where.rpartition(":")
+    if not host or not port.isdigit():
+        return
+    try:
+        socket.create_connection((host, int(port)), timeout=timeout).close()
+    except OSError as error:
+        reason = "no answer" if isinstance(error, TimeoutError) else error.strerror or str(error)
+        raise ValueError(f"--ray-address {address}: nothing answers there ({reason} within "
+                         f"{timeout:g} s); is the cluster up (`ray start --head`)?") from None  # fmt: skip
+
+
+def check_resources(options: ExecutorOptions, cluster: dict[str, float]) -> None:
+    """Refuse a unit request the cluster could never grant (Ray would queue it forever)."""
+    for flag, asked, name in (("--unit-cpus", options.unit_cpus, "CPU"),
+                              ("--unit-gpus", options.unit_gpus, "GPU")):  # fmt: skip
+        has = cluster.get(name, 0.0)
+        if asked > has:
+            raise ValueError(f"{flag} {asked:g}: each run asks for {asked:g} {name}s, and the "
+                             f"cluster has {has:g}; no run could ever start")  # fmt: skip
