@@ -12,7 +12,13 @@ import jax.numpy as jnp
 import numpy as np
 from gymnasium import spaces
 
-from rmgeco.envs.adapter_support import RENDER_FPS, RENDER_MODES, ParamsKey, check_render_mode
+from rmgeco.envs.adapter_support import (
+    RENDER_FPS,
+    RENDER_MODES,
+    ParamsKey,
+    check_render_mode,
+    discrete_action,
+)
 from rmgeco.envs.office.env import Cell, Office, OfficeParams, OfficeState, make_office
 from rmgeco.envs.office.grid import HEIGHT, PROPOSITIONS, WIDTH
 
@@ -96,9 +102,7 @@ class OfficeGymEnv(gym.Env[np.ndarray, np.int64]):
         """One move; ``info["labels"]`` lists the letters on the new cell."""
         if self._state is None:
             raise gym.error.ResetNeeded("call reset() before step()")
-        move = int(action)
-        if not 0 <= move < self.env.num_actions:
-            raise ValueError(f"action {action!r}; allowed: 0..{self.env.num_actions - 1}")
+        move = discrete_action(action, self.env.num_actions)
         # A Python int keeps one jit signature whatever integer type the caller passes.
         self._state, row = self._programs.step(self._state, move)
         obs, truncated, labels = _unpack(np.asarray(row))

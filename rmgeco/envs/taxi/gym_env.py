@@ -9,7 +9,7 @@ import jax
 import numpy as np
 from gymnasium import spaces
 
-from rmgeco.envs.adapter_support import RENDER_FPS, RENDER_MODES, check_render_mode
+from rmgeco.envs.adapter_support import RENDER_FPS, RENDER_MODES, check_render_mode, discrete_action
 from rmgeco.envs.taxi.bridge import (
     HostObservation,
     Layout,
@@ -84,7 +84,7 @@ class MultiTaxiGymEnv(gym.Env[HostObservation, np.int64]):
             raise gym.error.ResetNeeded("call reset() before step()")
         # A Python int keeps one jit signature whatever integer type the caller passes.
         self._key, self._state, (rows, image) = self._programs.step(
-            self._key, self._state, int(action)
+            self._key, self._state, discrete_action(action, self.env.num_actions)
         )
         out = self._layout.step(np.asarray(rows)[0], _first(to_host(image)))
         info = {

@@ -10,7 +10,7 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
-from rmgeco.envs.adapter_support import RENDER_FPS, RENDER_MODES, check_render_mode
+from rmgeco.envs.adapter_support import RENDER_FPS, RENDER_MODES, check_render_mode, discrete_action
 from rmgeco.envs.taxi.bridge import (
     HostObservation,
     Layout,
@@ -90,7 +90,9 @@ class MultiTaxiParallelEnv(ParallelEnv[str, HostObservation, int]):
         missing = [a for a in self.agents if a not in actions]
         if missing:
             raise ValueError(f"no action for {missing}; every live agent acts each step")
-        action_array = np.asarray([int(actions[a]) for a in self.possible_agents], np.int32)
+        count = self.env.num_actions
+        action_array = np.asarray([discrete_action(actions[a], count) for a in self.possible_agents],
+                                  np.int32)  # fmt: skip
         self._key, self._state, (rows, image) = self._programs.step(
             self._key, self._state, action_array
         )

@@ -13,7 +13,13 @@ from gymnasium import spaces
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
-from rmgeco.envs.adapter_support import RENDER_FPS, RENDER_MODES, ParamsKey, check_render_mode
+from rmgeco.envs.adapter_support import (
+    RENDER_FPS,
+    RENDER_MODES,
+    ParamsKey,
+    check_render_mode,
+    discrete_actions,
+)
 from rmgeco.envs.taxi.bridge import (
     HostObservation,
     Layout,
@@ -148,9 +154,7 @@ class MultiTaxiVectorEnv(gym.vector.VectorEnv):
         """Step every env with ``actions`` int[num_envs]; see the class docstring for infos."""
         if self._states is None:
             raise gym.error.ResetNeeded("call reset() before step()")
-        actions = np.asarray(actions, dtype=np.int32)
-        if actions.shape != (self.num_envs,):
-            raise ValueError(f"actions of shape {actions.shape}; expected ({self.num_envs},)")
+        actions = discrete_actions(actions, self.env.num_actions, self.num_envs)
         self._key, self._states, (rows, images) = self._programs.step(
             self._key, self._states, actions
         )
