@@ -278,3 +278,41 @@ def test_unit_names_map_to_file_names_and_collisions_are_refused(tmp_path: Path)
     with pytest.raises(StoreError, match="same file name"):
         store.save_unit("A/B", [])
     assert store.done_units() == ["a/b"]
+
+
+def _cut(path: Path, keep: float = 0.5) -> None:
+    data = path.read_bytes()
+    path.write_bytes(data[: int(len(data) * keep)])
+
+
+def test_a_damaged_file_is_named_with_what_to_do(tmp_path: Path) -> None:
+    store = open_store(tmp_path / "s")
+    unit = UNITS[0]
+    store.save_unit(unit, rows(unit), extra_files={"params": b"\x82\xa1a\x01\xa1b\x02"})
+    store.write_evals()
+    store.write_metrics([{"variant": "AS+RS", "metric": "jumpstart", "statistic": "mean",
+                          "value": 0.5}])  # fmt: skip
+    folder, name = tmp_path / "s", unit_file_name(unit)
+    escaped = re.escape(name)
+    _cut(folder / "evals.csv")
+    with pytest.raises(StoreError, match=r"evals\.csv is damaged: line \d+ has \d+ of 11 fields "
+                                         r"\(cut short\?\); rebuild it from the units"):  # fmt: skip
+        store.read_evals()
+    _cut(folder / "metrics.csv", 0.9)
+    with pytest.raises(StoreError, match=r"metrics\.csv is damaged: line 2 has"):
+        store.read_metrics()
+    (folder / "units" / f"{name}.csv").write_bytes(b"\xff\xfe")
+    with pytest.raises(StoreError, match=rf"{escaped}\.csv is damaged \(not UTF-8 text.*remove it "
+                                         rf"and {escaped}\.done to redo the unit"):  # fmt: skip
+        store.read_unit(unit)
+    decode = json.loads  # any codec: its own words go in the message
+    with pytest.raises(StoreError, match=rf"blobs/{escaped}/params is damaged \(.*\); remove "
+                                         rf"{escaped}\.csv, {escaped}\.done and the blob's folder"):  # fmt: skip
+        store.decode_blob(unit, "params", decode)
+    _cut(folder / "units" / f"{name}.done")
+    with pytest.raises(StoreError, match=rf"{escaped}\.done is damaged .*; remove it and "
+                                         rf"{escaped}\.csv to redo the unit"):  # fmt: skip
+        ResultsStore.load(folder)
+    _cut(folder / "manifest.json")
+    with pytest.raises(StoreError, match=r"manifest\.json is damaged .*cannot be rebuilt"):
+        ResultsStore.load(folder)

@@ -26,7 +26,7 @@ import os
 import platform
 import re
 import subprocess
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from datetime import UTC, datetime
 from importlib import metadata
 from pathlib import Path
@@ -147,10 +147,35 @@ def _parse(text: str, column: str) -> Any:
     return float(text) if _FLOAT.fullmatch(text) else text
 
 
-def read_table(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
-    """A CSV written by the store as a list of dicts, typed (see the module docstring)."""
-    reader = csv.DictReader(io.StringIO(Path(path).read_bytes().decode("utf-8")))
-    return [{key: _parse(value, key) for key, value in row.items()} for row in reader]
+REBUILD = "rebuild it from the units with the study's command and --resume"
+"""What to do about a damaged evals.csv or metrics.csv (both are made from the units)."""
+
+
+def read_table(path: str | os.PathLike[str], advice: str = REBUILD) -> list[dict[str, Any]]:
+    """A CSV written by the store as a list of dicts, typed (see the module docstring). A
+    file cut short or damaged is a :class:`StoreError` naming it, the row, and ``advice``."""
+    path = Path(path)
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise StoreError(f"{path} is damaged (not UTF-8 text: {error.reason}); {advice}") from None
+    reader = csv.DictReader(io.StringIO(text))
+    rows = []
+    for number, row in enumerate(reader, start=2):  # line 1 is the header
+        if None in row or None in row.values():
+            fields = len([v for v in row.values() if v is not None])
+            raise StoreError(f"{path} is damaged: line {number} has {fields} of "
+                             f"{len(reader.fieldnames or ())} fields (cut short?); {advice}")  # fmt: skip
+        rows.append({key: _parse(value, key) for key, value in row.items()})
+    return rows
+
+
+def _read_json(path: Path, advice: str) -> Any:
+    """A JSON file the store wrote; a damaged one is a :class:`StoreError` naming it."""
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as error:
+        raise StoreError(f"{path} is damaged ({error}); {advice}") from None
 
 
 def differences(old: Mapping[str, Any], new: Mapping[str, Any], prefix: str = "") -> list[str]:
@@ -173,7 +198,7 @@ class ResultsStore:
         (folder / UNITS).mkdir(exist_ok=True)
         self._names: dict[str, str] = {}  # casefolded file name -> unit name
         for marker in sorted((folder / UNITS).glob("*.done")):
-            self._file_name(json.loads(marker.read_text())["unit"])
+            self._file_name(self._marker(marker)["unit"])
 
     @classmethod
     def open(
@@ -214,10 +239,21 @@ class ResultsStore:
         """An existing experiment's store, e.g. for plots and metrics."""
         folder = Path(folder)
         try:
-            manifest = json.loads((folder / MANIFEST).read_text())
+            manifest = _read_json(folder / MANIFEST, "it records the study's config and cannot "
+                                  "be rebuilt: restore it, or run the study into a new --out")  # fmt: skip
         except FileNotFoundError:
             raise StoreError(f"{folder} has no {MANIFEST}: not a results folder") from None
+        if not isinstance(manifest, dict):
+            raise StoreError(f"{folder / MANIFEST} is damaged (not a JSON object)")
         return cls(folder, manifest)
+
+    @staticmethod
+    def _marker(path: Path) -> dict[str, Any]:
+        marker = _read_json(path, f"remove it and {path.with_suffix('.csv').name} to redo the unit")
+        if not isinstance(marker, dict) or "unit" not in marker:
+            raise StoreError(f"{path} is damaged (no unit name); remove it and "
+                             f"{path.with_suffix('.csv').name} to redo the unit")  # fmt: skip
+        return marker
 
     def _check(self, config: dict[str, Any], digest: str, others: dict[str, Any]) -> None:
         if digest != self.manifest["config_hash"]:
@@ -251,7 +287,7 @@ class ResultsStore:
 
     def done_units(self) -> list[str]:
         """The names of the done units, sorted."""
-        names = (json.loads(m.read_text())["unit"] for m in (self.folder / UNITS).glob("*.done"))
+        names = (self._marker(m)["unit"] for m in (self.folder / UNITS).glob("*.done"))
         return sorted(name for name in names if self.is_done(name))
 
     def save_unit(
@@ -281,7 +317,7 @@ class ResultsStore:
         """The ``seconds`` each done unit recorded (units saved without them are left out)."""
         out = {}
         for marker in sorted((self.folder / UNITS).glob("*.done")):
-            done = json.loads(marker.read_text())
+            done = self._marker(marker)
             if "seconds" in done and self.is_done(done["unit"]):
                 out[done["unit"]] = done["seconds"]
         return out
@@ -312,6 +348,18 @@ class ResultsStore:
             raise StoreError(f"no blob {name!r} of unit {unit!r} in {self.folder}")
         return path.read_bytes()
 
+    def decode_blob(self, unit: str, name: str, decode: Callable[[bytes], Any]) -> Any:
+        """``decode(load_blob(unit, name))``; a blob that does not decode (cut short,
+        overwritten) is a :class:`StoreError` naming it and how to redo its unit."""
+        data = self.load_blob(unit, name)
+        try:
+            return decode(data)
+        except Exception as error:  # the codec's own words: msgpack, flax, a shape mismatch
+            table, marker = self._paths(unit)
+            raise StoreError(f"{self._blob_path(unit, name)} is damaged ({error}); remove "
+                             f"{table.name}, {marker.name} and the blob's folder to redo the "
+                             f"unit {unit!r}") from None  # fmt: skip
+
     def write_evals(self) -> Path:
         """Rebuild ``evals.csv`` from the done units: units sorted by name, each unit's rows
         in its order; columns :data:`EVAL_COLUMNS`, then the others in first-seen order."""
@@ -319,7 +367,7 @@ class ResultsStore:
         for unit in self.done_units():
             table, marker = self._paths(unit)
             data = table.read_bytes()
-            if hashlib.sha256(data).hexdigest() != json.loads(marker.read_text())["csv_sha256"]:
+            if hashlib.sha256(data).hexdigest() != self._marker(marker).get("csv_sha256"):
                 raise StoreError(f"{table} differs from what was saved; remove it and its "
                                  ".done marker to redo the unit")  # fmt: skip
             tables.append(list(csv.DictReader(io.StringIO(data.decode("utf-8")))))
@@ -331,7 +379,8 @@ class ResultsStore:
         """A done unit's evaluation rows, typed (see :func:`read_table`)."""
         if not self.is_done(unit):
             raise StoreError(f"unit {unit!r} is not done in {self.folder}")
-        return read_table(self._paths(unit)[0])
+        table, marker = self._paths(unit)
+        return read_table(table, f"remove it and {marker.name} to redo the unit")
 
     def read_evals(self) -> list[dict[str, Any]]:
         """``evals.csv`` as typed rows (see :func:`read_table`)."""

@@ -175,11 +175,12 @@ def run_unit(
         source = unit.source().name
         params_of = runner.setup.algorithm.params
         like = _like(runner, config.train.num_seeds, lambda state: params_of(state.agent))
-        params = checkpoint.from_bytes(like, store.load_blob(source, "params"))
+        params = store.decode_blob(source, "params", lambda data: checkpoint.from_bytes(like, data))
         buffer = None
         if config.carry_buffer:
             like = _like(runner, config.train.num_seeds, _buffer)
-            buffer = checkpoint.from_bytes(like, store.load_blob(source, "buffer"))
+            buffer = store.decode_blob(source, "buffer",
+                                       lambda data: checkpoint.from_bytes(like, data))  # fmt: skip
         start = StartFrom(params, buffer)
     results = runner.run(train_config, start=start)
     _events(events, unit, results, swapped=True)

@@ -103,7 +103,7 @@ def _study_unit(folder: Path, name: str, seed: int) -> TrainedRun:
         means = [np.mean(by_step[s]) for s in steps]
         step = steps[int(np.argmax(means))]
     contexts = context_set(config, unit.resolution, unit.source_size)
-    saved = serialization.msgpack_restore(store.load_blob(unit.name, "params"))
+    saved = store.decode_blob(unit.name, "params", serialization.msgpack_restore)
     return _trained(folder, train_config, contexts, saved, seed, step)
 
 
