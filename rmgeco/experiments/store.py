@@ -354,7 +354,7 @@ class ResultsStore:
         data = self.load_blob(unit, name)
         try:
             return decode(data)
-        except Exception as error:  # the codec's own words: msgpack, flax, a shape mismatch
+        except (ValueError, TypeError, KeyError) as error:  # msgpack's and flax's words
             table, marker = self._paths(unit)
             raise StoreError(f"{self._blob_path(unit, name)} is damaged ({error}); remove "
                              f"{table.name}, {marker.name} and the blob's folder to redo the "

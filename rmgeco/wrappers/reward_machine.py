@@ -45,8 +45,9 @@ class RewardMachineWrapper(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordCons
 
     **Description.** At every step the ``labeller`` names the propositions true in the new
     state, and the episode's machine moves on them (it ignores propositions outside its
-    alphabet that another machine knows; see **Checks**). A machine is chosen per episode: in turn (``choice="round-robin"``, from
-    ``first_machine``; a seeded reset restarts the turn), uniformly with the reset's seed (``"uniform"``), or by
+    alphabet that another machine knows; see **Checks**). A machine is chosen per episode:
+    in turn (``choice="round-robin"``, from ``first_machine``; a seeded reset restarts the
+    turn), uniformly with the reset's seed (``"uniform"``), or by
     ``env.reset(options={"rm_id": k})``. The episode starts in ``rm.start_state(label of the
     first observation)`` (the initial state for machines without state formulas).
 

@@ -22,8 +22,6 @@ from rmgeco.training.setup import Shapes, make_setup
 from rmgeco.training.train import Trainer
 from rmgeco.training.train_config import TrainConfig
 
-pytestmark = pytest.mark.full_compile  # padded and shared programs give the bits of fresh ones
-
 CONFIG = TrainConfig(algo=dataclasses.replace(DEFAULT, buffer_size=64), num_seeds=2,
                      eval_episodes=2, eval_interval=50, total_steps=100, progress=False,
                      abstract_state=True, reward_shaping=True, geco=True,
@@ -33,6 +31,7 @@ STUDY = ExperimentConfig(name="shapes", resolutions=("1",), variants=("AS+RS+GEC
 
 
 @pytest.mark.slow
+@pytest.mark.full_compile  # padded programs give the bits of unpadded ones, as users compile
 def test_padding_the_machines_beyond_their_sizes_changes_no_result() -> None:
     contexts = get_context_space("obstacles").sample("gn", 2, 1, seed=3, resolution=1)
     setup, train, sets = make_setup(CONFIG, contexts)
@@ -75,7 +74,8 @@ def test_the_runs_of_a_study_share_programs_and_give_the_results_of_fresh_ones(
     assert all(t.traces["chunk"] == 1 for t in trainers)  # each traced once, then reused
     assert sorted(e.traces for e in evaluators) == [1, 1]
     # A run on programs built by others (the 3-source transfer: scratch's trainer, its
-    # source's evaluator), run again on programs of its own: the same rows.
+    # source's evaluator), run again on programs of its own: the same rows. (Programs of
+    # the same shapes, compiled apart: quick compile suffices, unlike the padding test.)
     alone = ResultsStore.open(tmp_path / "alone", {"study": 1})
     shutil.copytree(tmp_path / "shared/blobs", tmp_path / "alone/blobs")
     name = "transfer/AS+RS+GECO/1x1/n=3"
