@@ -316,3 +316,21 @@ def test_a_damaged_file_is_named_with_what_to_do(tmp_path: Path) -> None:
     _cut(folder / "manifest.json")
     with pytest.raises(StoreError, match=r"manifest\.json is damaged .*cannot be rebuilt"):
         ResultsStore.load(folder)
+
+
+def test_a_manifest_edited_by_hand_is_refused_naming_the_field(tmp_path: Path) -> None:
+    open_store(tmp_path / "run")
+    path = tmp_path / "run" / "manifest.json"
+    written = json.loads(path.read_text())
+    for edit, named in ((lambda m: m["config"].update(steps=10), "config.steps"),
+                        (lambda m: m.update(seeds=[0, 1, 2]), "seeds"),
+                        (lambda m: m["config"].pop("space"), "config.space")):  # fmt: skip
+        manifest = json.loads(json.dumps(written))
+        edit(manifest)
+        path.write_text(json.dumps(manifest))
+        with pytest.raises(StoreError, match=rf"manifest\.json: {re.escape(named)} changed after "
+                                             "the study wrote it"):  # fmt: skip
+            ResultsStore.load(tmp_path / "run")
+    del written["digests"]  # a folder written before the digests: trusted as before
+    path.write_text(json.dumps(written))
+    assert ResultsStore.load(tmp_path / "run").manifest["seeds"] == [0, 1]

@@ -41,7 +41,14 @@ from rmgeco.experiments.plot_encoding import (
     is_geco,
     resolution_name,
 )
-from rmgeco.experiments.store import EVALS, MANIFEST, METRICS, read_table, unit_file_name
+from rmgeco.experiments.store import (
+    EVALS,
+    MANIFEST,
+    METRICS,
+    ResultsStore,
+    read_table,
+    unit_file_name,
+)
 
 
 def mean_band(
@@ -251,6 +258,8 @@ def plot_store(
     (:mod:`rmgeco.experiments.context_plots`)."""
     folder = Path(folder)
     check_formats(formats)
+    if (folder / MANIFEST).is_file():
+        ResultsStore.load(folder)  # refuses a manifest edited by hand or damaged
     if not (folder / EVALS).is_file():
         raise ValueError(f"{folder} has no {EVALS}: run `rmgeco reproduce <preset> --out "
                          f"{folder}` (or `rmgeco transfer ... --out {folder}`) first")  # fmt: skip

@@ -170,6 +170,34 @@ def read_table(path: str | os.PathLike[str], advice: str = REBUILD) -> list[dict
     return rows
 
 
+DIGESTS = "digests"
+"""The manifest's key of its fields' digests (folders written before 2026-12-23 have none)."""
+
+
+def field_digests(manifest: Mapping[str, Any]) -> dict[str, str]:
+    """A short digest of each field that says what a study is: each top-level key of its
+    config, its seeds, its context sets; so that an edit by hand is noticed and named."""
+    fields = {f"config.{key}": value for key, value in manifest["config"].items()}
+    fields |= {"seeds": manifest["seeds"], "context_sets": manifest["context_sets"]}
+    return {name: config_hash({"v": value})[:16] for name, value in fields.items()}
+
+
+def _check_digests(path: Path, manifest: dict[str, Any]) -> None:
+    recorded = manifest.get(DIGESTS)
+    if recorded is None:
+        return
+    try:
+        now = field_digests(manifest)
+    except (KeyError, AttributeError, StoreError):
+        raise StoreError(f"{path} is damaged (its config, seeds or context sets are missing or "
+                         "not JSON objects); restore it, or run the study into a new --out") from None  # fmt: skip
+    changed = sorted(set(now) ^ set(recorded) | {k for k in now if now[k] != recorded.get(k)})
+    if changed:
+        raise StoreError(f"{path}: {', '.join(changed)} changed after the study wrote it (edited "
+                         "by hand?); the results are those of the recorded values: restore "
+                         "them, or run the study into a new --out")  # fmt: skip
+
+
 def _read_json(path: Path, advice: str) -> Any:
     """A JSON file the store wrote; a damaged one is a :class:`StoreError` naming it."""
     try:
@@ -231,6 +259,7 @@ class ResultsStore:
             "python": platform.python_version(), "git_commit": commit, "git_dirty": dirty,
             "created": datetime.now(UTC).isoformat(timespec="seconds"),
         }  # fmt: skip
+        manifest[DIGESTS] = field_digests(manifest)
         write_text_atomic(folder / MANIFEST, json.dumps(manifest, indent=2) + "\n")
         return cls(folder, manifest)
 
@@ -245,6 +274,7 @@ class ResultsStore:
             raise StoreError(f"{folder} has no {MANIFEST}: not a results folder") from None
         if not isinstance(manifest, dict):
             raise StoreError(f"{folder / MANIFEST} is damaged (not a JSON object)")
+        _check_digests(folder / MANIFEST, manifest)
         return cls(folder, manifest)
 
     @staticmethod
