@@ -9,8 +9,8 @@ up front turns that mid-training failure into one at construction
 
 from __future__ import annotations
 
-from rmgeco.rm.formula import MAX_DNF_TERMS, FormulaError, Term, to_dnf
-from rmgeco.rm.machine import NoMatch, RewardMachine, RewardMachineError
+from rmgeco.rm.formula import Term
+from rmgeco.rm.machine import NoMatch, RewardMachine, RewardMachineError, bounded_dnf
 
 MAX_SEARCH_STEPS = 100_000
 """The search gives up (:class:`RewardMachineError`) past this many partial labels."""
@@ -22,12 +22,7 @@ def unmatched_label(rm: RewardMachine, state: int) -> frozenset[str] | None:
     accept nothing and need nothing: None."""
     if rm.is_terminal(state):
         return None
-    terms: list[Term] = []
-    for edge in rm.outgoing(state):
-        try:
-            terms += to_dnf(edge.formula, MAX_DNF_TERMS)
-        except FormulaError as error:
-            raise RewardMachineError(f"edge {edge}: {error.problem}") from error
+    terms = [term for edge in rm.outgoing(state) for term in bounded_dnf(edge)]
     return _Search(terms).falsify(frozenset(), frozenset())
 
 

@@ -35,8 +35,7 @@ MAX_STATES = 10_000
 """State ids that files may use are ``0..MAX_STATES - 1`` (both formats)."""
 MAX_FILE_CHARS = 1_000_000
 """Machine texts (both formats) are at most this long, checked before parsing, whose time
-grows with the length (a few seconds per million characters of edge lines on a 2-core CPU;
-a machine of 18 states and 88 edges is 4,000)."""
+grows with the length."""
 EDGE_KEYS = ("source", "target", "formula", "reward")
 
 _repr = reprlib.Repr()  # short, depth-limited values in messages

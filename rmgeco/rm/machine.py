@@ -8,7 +8,7 @@ selects the one edge out of the current state whose formula holds.
 Determinism is checked on the formulas' DNFs, each refused (:class:`RewardMachineError`)
 past :data:`rmgeco.rm.formula.MAX_DNF_TERMS` terms, pair by pair of the edges out of a state,
 which are at most :data:`MAX_EDGES_PER_STATE`: the check's time is bounded by the machine's
-size (quadratic in edges per state, so a file of 8,000 edges out of one state took 15 s).
+size (it is quadratic in the edges out of a state).
 """
 
 from __future__ import annotations
@@ -256,7 +256,8 @@ def _validate(machine: RewardMachine) -> None:
     _check_deterministic(machine)
 
 
-def _bounded_dnf(edge: Edge) -> list[Term]:
+def bounded_dnf(edge: Edge) -> list[Term]:
+    """The edge's DNF, refused past :data:`MAX_DNF_TERMS` terms as a RewardMachineError."""
     try:
         return to_dnf(edge.formula, MAX_DNF_TERMS)
     except FormulaError as error:
@@ -273,7 +274,7 @@ def _check_deterministic(machine: RewardMachine) -> None:
                                      f"MAX_EDGES_PER_STATE = {MAX_EDGES_PER_STATE}")  # fmt: skip
         if len({(e.target, e.reward) for e in edges}) < 2:
             continue  # one outcome: overlaps are harmless
-        dnfs = [_bounded_dnf(e) for e in edges]  # once per edge, not once per pair
+        dnfs = [bounded_dnf(e) for e in edges]  # once per edge, not once per pair
         # Edges of one outcome may overlap: only outcomes' term sets need comparing, and
         # edges pair by pair only to name the first clash in file order.
         outcomes: dict[tuple[int, float], set[Term]] = {}
