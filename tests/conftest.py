@@ -5,10 +5,14 @@ from __future__ import annotations
 import os
 from collections.abc import Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import pytest
 
 from tests.compile_flags import full_compile, use_quick_compile
+
+if TYPE_CHECKING:
+    from rmgeco.training.results import Results
 
 
 def pytest_configure(config: pytest.Config) -> None:
@@ -34,6 +38,16 @@ def _compile_level(request: pytest.FixtureRequest) -> Iterator[None]:
     else:
         with full_compile():
             yield
+
+
+@pytest.fixture(scope="session")
+def geco_reference() -> Results:
+    """:func:`tests.geco_reference.run`, at XLA's default level, once per test process (its
+    users share the xdist group ``geco_reference``, so the suite makes it once)."""
+    from tests import geco_reference
+
+    with full_compile():
+        return geco_reference.run()
 
 
 @pytest.fixture(scope="session")

@@ -1,5 +1,5 @@
 """Executors: the progress lines, the options' checks, and the Ray executor against the local
-one (byte-identical stores, a killed worker retried, a killed driver resumed)."""
+one (a killed worker retried, a killed driver resumed, to the local store byte for byte)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,6 @@ import signal
 import socket
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -135,74 +134,57 @@ def _same(a: Path, b: Path) -> None:
 
 @pytest.mark.slow
 @pytest.mark.xdist_group("tiny_study")
-def test_ray_gives_the_local_store_even_with_a_worker_killed_in_a_unit(
+def test_a_ray_study_with_a_worker_and_then_its_driver_killed_resumes_to_the_local_store(
     local_cluster, tiny_store: Path, tmp_path: Path
 ) -> None:
-    lines: list[str] = []
-    failed: list[BaseException] = []
-
-    def study() -> None:
-        try:
-            run_study(
-                TINY, tmp_path, report=lines.append, executor=make_executor(ExecutorOptions("ray"))
-            )
-        except BaseException as error:  # reported by the assertion below
-            failed.append(error)
-
-    thread = threading.Thread(target=study)
-    thread.start()
-    deadline = time.monotonic() + 120
-    while not (busy := _ray_processes(b"ray::run_unit_task")) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    assert busy, "no Ray worker ran a unit"
-    time.sleep(0.5)  # into the unit: tracing its programs takes seconds
-    done_before = len(list((tmp_path / "units").glob("*.done")))
-    os.kill(busy[0], signal.SIGKILL)
-    thread.join(timeout=300)
-    assert not thread.is_alive() and not failed, failed
-    assert done_before < len(plan(TINY))  # the kill landed before the study was done
-    _same(tiny_store, tmp_path)
-    # One line per unit, the retried one too; every unit's seconds in its done marker.
-    units = [u.name for u in plan(TINY)]
-    progress = [line for line in lines if line.startswith("[")]
-    assert sorted(line.split()[2] for line in progress) == sorted(units)
-    assert progress[-1] == f"[{len(units)}/{len(units)}] done {progress[-1].split()[2]} in " + (
-        progress[-1].split(" in ")[1]) and progress[-1].endswith("; study done")  # fmt: skip
-    seconds = ResultsStore.load(tmp_path).unit_seconds()
-    assert set(seconds) == set(units) and all(s["wall"] > 0 for s in seconds.values())
-
-
-@pytest.mark.slow
-@pytest.mark.xdist_group("tiny_study")
-def test_a_killed_ray_driver_resumes_to_the_same_results(
-    local_cluster, tiny_store: Path, tmp_path: Path
-) -> None:
-    # The drivers join the running cluster, which outlives the killed one (as a cluster
-    # started with `ray start` does); Ray ends the tasks of a driver that died.
+    # One study, two kills (one run of the study on Ray costs half a minute of compiling):
+    # a worker killed inside a unit is retried by Ray while the driver goes on; the driver,
+    # killed once a unit is done, is resumed by another. The drivers join the running
+    # cluster, which outlives the killed one (as a cluster started with `ray start` does);
+    # Ray ends the tasks of a driver that died.
     address = local_cluster.get_runtime_context().gcs_address
-    # Programs may come from the suite's compile cache: tracing alone keeps a unit seconds
-    # long, time enough to kill the driver between the first unit done and the last.
     env = {**os.environ, "XLA_FLAGS": XLA_FLAGS}
     out = tmp_path / "study"
     command = [sys.executable, "-m", "rmgeco.cli", "reproduce", "smoke", *TINY_FLAGS,
                "--executor", "ray", "--ray-address", address, "--out", str(out)]  # fmt: skip
-    process = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL,
-                               stderr=subprocess.DEVNULL)  # fmt: skip
+    driver = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL)  # fmt: skip
     deadline = time.monotonic() + 300
+    while not (busy := _ray_processes(b"ray::run_unit_task")) and time.monotonic() < deadline:
+        assert driver.poll() is None, "the study ended before a worker could be killed"
+        time.sleep(0.05)
+    assert busy, "no Ray worker ran a unit"
+    time.sleep(0.5)  # into the unit: tracing its programs takes seconds
+    assert not list((out / "units").glob("*.done"))  # the kill lands inside the first units
+    os.kill(busy[0], signal.SIGKILL)
+    # Units are still done after the worker's death: the driver went on (a failed task, not
+    # retried, would have ended it with an error).
     while not list((out / "units").glob("*.done")) and time.monotonic() < deadline:
-        assert process.poll() is None, "the study ended before it could be killed"
+        assert driver.poll() is None, "the driver ended when its worker was killed"
         time.sleep(0.1)
-    process.send_signal(signal.SIGKILL)
-    process.wait()
+    driver.send_signal(signal.SIGKILL)
+    driver.wait()
     done = len(list((out / "units").glob("*.done")))
     assert 1 <= done < len(plan(TINY)) and not (out / "evals.csv").exists()
-    resumed = subprocess.run([*command, "--resume"], env=env, capture_output=True, text=True,
-                             check=True)  # fmt: skip
+    # Resumed by this process (another driver of the cluster, its Ray executor measured).
+    lines: list[str] = []
+    run_study(TINY, out, resume=True, report=lines.append,
+              executor=make_executor(ExecutorOptions("ray")))  # fmt: skip
     # A worker busy when its driver died may still have saved its unit before Ray ended it.
-    resumed_from = re.search(r"resuming: (\d+) of (\d+) runs already done", resumed.stdout)
-    assert resumed_from is not None, resumed.stdout
+    resumed_from = re.fullmatch(r"resuming: (\d+) of (\d+) runs already done", lines[0])
+    assert resumed_from is not None, lines
     assert done <= int(resumed_from[1]) < int(resumed_from[2]) == len(plan(TINY))
     _same(tiny_store, out)
+    # One line per unit it ran, the last with the study's end; every unit's seconds in its
+    # done marker.
+    todo = len(plan(TINY)) - int(resumed_from[1])
+    progress = [line for line in lines if line.startswith("[")]
+    assert [line.split()[:2] for line in progress] == [
+        [f"[{k}/{todo}]", "done"] for k in range(1, todo + 1)]  # fmt: skip
+    assert progress[-1].endswith("; study done")
+    seconds = ResultsStore.load(out).unit_seconds()
+    assert set(seconds) == {u.name for u in plan(TINY)}
+    assert all(s["wall"] > 0 for s in seconds.values())
 
 
 def test_requests_no_cluster_could_grant_are_refused_before_anything_runs() -> None:

@@ -1,5 +1,6 @@
 """The evaluation schedule: dense early, every ``late_eval_interval`` later, independent of
-the chunk length (the same evaluations, bit for bit, as chunks of the late interval)."""
+the chunk length (the same evaluations, bit for bit, as chunks of the late interval: against
+the shared ``geco_reference`` run, see tests/geco_reference.py)."""
 
 from __future__ import annotations
 
@@ -7,12 +8,9 @@ import dataclasses
 
 import pytest
 
-from rmgeco.algorithms.dqn import DEFAULT
-from rmgeco.envs.taxi.spaces import get_context_space
 from rmgeco.experiments.metrics import time_to_threshold
-from rmgeco.training.runner import Runner
-from rmgeco.training.setup import make_setup
 from rmgeco.training.train_config import TrainConfig
+from tests.geco_reference import run as run_geco_reference
 
 
 def test_the_schedule_is_dense_early_then_sparse_and_ends_on_the_last_step() -> None:
@@ -30,23 +28,17 @@ def test_the_schedule_is_dense_early_then_sparse_and_ends_on_the_last_step() -> 
 
 @pytest.mark.slow
 @pytest.mark.full_compile
-def test_evaluations_do_not_depend_on_the_chunk_length() -> None:
-    contexts = get_context_space("obstacles").sample("gn", 2, 1, seed=0, resolution=1)
-    small = dataclasses.replace(DEFAULT, buffer_size=512, batch_size=16)
-    base = dict(algo=small, num_seeds=2, total_steps=384, eval_episodes=2, progress=False,
-                abstract_state=True, reward_shaping=True, geco=True, gnn_depth=1)  # fmt: skip
-    coarse = TrainConfig(**base, eval_interval=192)
-    fine = TrainConfig(**base, eval_interval=96, dense_eval_steps=96, late_eval_interval=192)
-
-    def evals(config: TrainConfig) -> list[dict]:
-        setup, source, sets = make_setup(config, contexts)
-        return Runner(setup, source, sets).run(config).eval_rows
-
-    dense = evals(fine)
+@pytest.mark.xdist_group("geco_reference")
+def test_evaluations_do_not_depend_on_the_chunk_length(geco_reference) -> None:
+    coarse = geco_reference  # chunks of 192 steps, evaluated after each
+    assert coarse.config.eval_interval == 192 and coarse.config.total_steps == 384
+    fine = dataclasses.replace(coarse.config, eval_interval=96, dense_eval_steps=96,
+                               late_eval_interval=192)  # fmt: skip
+    dense = run_geco_reference(fine).eval_rows
     assert sorted({r["step"] for r in dense}) == [0, 96, 288, 384]
     # chunks of 96 steps and chunks of 192 reach the same agents at the steps both evaluate
     same = [r for r in dense if r["step"] in (0, 384)]
-    assert same == [r for r in evals(coarse) if r["step"] in (0, 384)]
+    assert same == [r for r in coarse.eval_rows if r["step"] in (0, 384)]
 
 
 def test_time_to_threshold_resolves_to_the_dense_schedule() -> None:

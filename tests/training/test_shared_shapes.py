@@ -17,10 +17,11 @@ from rmgeco.experiments.store import ResultsStore
 from rmgeco.experiments.study_config import ExperimentConfig
 from rmgeco.experiments.transfer_protocol import run_experiment
 from rmgeco.experiments.units import plan, run_unit, study_shapes, unit_contexts
-from rmgeco.training.runner import Runner
 from rmgeco.training.setup import Shapes, make_setup
 from rmgeco.training.train import Trainer
 from rmgeco.training.train_config import TrainConfig
+from tests.geco_reference import contexts as geco_reference_contexts
+from tests.geco_reference import run as run_geco_reference
 
 CONFIG = TrainConfig(algo=dataclasses.replace(DEFAULT, buffer_size=64), num_seeds=2,
                      eval_episodes=2, eval_interval=50, total_steps=100, progress=False,
@@ -32,19 +33,18 @@ STUDY = ExperimentConfig(name="shapes", resolutions=("1",), variants=("AS+RS+GEC
 
 @pytest.mark.slow
 @pytest.mark.full_compile  # padded programs give the bits of unpadded ones, as users compile
-def test_padding_the_machines_beyond_their_sizes_changes_no_result() -> None:
-    contexts = get_context_space("obstacles").sample("gn", 2, 1, seed=3, resolution=1)
-    setup, train, sets = make_setup(CONFIG, contexts)
-    own = Runner(setup, train, sets).run()
+@pytest.mark.xdist_group("geco_reference")
+def test_padding_the_machines_beyond_their_sizes_changes_no_result(geco_reference) -> None:
+    setup, train, _ = make_setup(geco_reference.config, geco_reference_contexts())
     bigger = Shapes(states=21, edges=9, terms=3, graph_edges=120, slots=2)
-    wide_setup, wide_train, wide_sets = make_setup(CONFIG, contexts, shapes=bigger)
+    wide_setup, wide_train, _ = make_setup(setup.config, geco_reference_contexts(), shapes=bigger)
     # Edges, terms and graph edges padded; states and slots kept (see Shapes.within).
     assert wide_train.rm.edge_valid.shape[1:] == (18, 9) != train.rm.edge_valid.shape[1:]
     assert wide_train.rm.term_valid.shape[-1] == 3 and wide_setup.num_rm_states == 18
     assert wide_train.graphs.node_mask.shape == train.graphs.node_mask.shape
-    wide = Runner(wide_setup, wide_train, wide_sets).run()
-    assert wide.eval_rows == own.eval_rows
-    assert [r["loss"] for r in wide.train_rows] == [r["loss"] for r in own.train_rows]
+    wide = run_geco_reference(shapes=bigger)
+    assert wide.eval_rows == geco_reference.eval_rows
+    assert [r["loss"] for r in wide.train_rows] == [r["loss"] for r in geco_reference.train_rows]
 
 
 def test_study_shapes_are_the_largest_of_each_sector_size() -> None:
