@@ -11,7 +11,10 @@ import pytest
 from rmgeco.algorithms.dqn import DQNConfig
 from rmgeco.algorithms.pqn import PQNConfig
 from rmgeco.algorithms.qlearning import QLearningConfig
+from rmgeco.atomic import check_can_write
 from rmgeco.cli import main
+from rmgeco.commands.train_cmd import TrainCommand
+from rmgeco.experiments.run_folder import start_folder
 from rmgeco.training.train_config import TrainConfig
 
 TINY = ["--num-source", "1", "--num-target", "0", "--num-seeds", "1", "--eval-interval", "500",
@@ -97,6 +100,45 @@ def test_resume_refuses_another_configuration_naming_the_keys(
     err = refused(capsys, ["train", *TINY, "--num-source", "2", "--resume", "--out", str(out)])
     assert "holds other contexts" in err
     assert {p.name: p.stat().st_mtime_ns for p in out.iterdir()} == before  # untouched
+
+
+def test_a_run_refuses_outputs_it_cannot_write_before_it_trains(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # A folder as a run leaves it before training (training here would only cost time): a
+    # resume of it checks every output before it trains or moves the checkpoint on.
+    out = tmp_path / "run"
+    command = TrainCommand(num_source=1, num_target=0, out=out, progress=False,
+                           train=TrainConfig(num_seeds=1, total_steps=500, eval_interval=500,
+                                             eval_episodes=1))  # fmt: skip
+    start_folder(out, command.train_config(), command.context_set())
+    resume = ["train", *TINY, "--out", str(out), "--resume"]
+    (out / "tensorboard").write_text("")
+    before = {p.name: p.stat().st_mtime_ns for p in out.iterdir()}
+    err = refused(capsys, [*resume, "--log", "tensorboard"])
+    assert err == (f"rmgeco train: error: {out / 'tensorboard'} is a file, not a folder, where "
+                   "the TensorBoard event files (--log tensorboard) go; remove it or give "
+                   "another --out")  # fmt: skip
+    (out / "tensorboard").unlink()
+    (out / "eval.csv").mkdir()
+    err = refused(capsys, resume)
+    assert f"{out / 'eval.csv'} is a folder, where one of the run's files goes" in err
+    (out / "eval.csv").rmdir()
+    (out / "checkpoint").write_text("")
+    assert "checkpoint is a file, not a folder, where the run's checkpoints go" in refused(
+        capsys, resume)  # fmt: skip
+    assert {p.name: p.stat().st_mtime_ns for p in out.iterdir() if p.name != "eval.csv"} == {
+        **{k: v for k, v in before.items() if k != "tensorboard"},
+        "checkpoint": (out / "checkpoint").stat().st_mtime_ns}  # fmt: skip
+    # A study's TensorBoard folder is checked before its manifest is written.
+    study = tmp_path / "study"
+    study.mkdir()
+    (study / "tensorboard").write_text("")
+    err = refused(capsys, ["reproduce", "smoke", "--out", str(study), "--log", "tensorboard"])
+    assert "tensorboard is a file, not a folder, where the TensorBoard event files" in err
+    assert [p.name for p in study.iterdir()] == ["tensorboard"]
+    with pytest.raises(ValueError, match=r"^cannot write the files into /sys: Permission denied"):
+        check_can_write(Path("/sys/rmgeco"), "the files")  # root may not write there either
 
 
 def test_config_fields_are_checked_for_type_range_and_finiteness() -> None:

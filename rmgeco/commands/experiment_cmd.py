@@ -18,6 +18,7 @@ from typing import Annotated, Literal
 import tyro
 
 from rmgeco.algorithms import algo_preset
+from rmgeco.atomic import check_can_write
 from rmgeco.commands.algo_flag import parse_command, selector
 from rmgeco.experiments.analysis import claim_scope, metric_rows, study_metrics, summary_markdown
 from rmgeco.experiments.claims import claim_rows, claims_markdown
@@ -54,6 +55,7 @@ def run_study(
     event files into ``out/tensorboard/<unit>/seed_<i>``."""
     if log == "tensorboard":
         check_tensorboard()
+        check_can_write(out / "tensorboard", "the TensorBoard event files (--log tensorboard)")
     store = ResultsStore.open(out, study_identity(config, out),
                               seeds=list(range(config.train.num_seeds)),
                               context_sets=context_sets(config), resume=resume)  # fmt: skip

@@ -23,7 +23,7 @@ from rmgeco.core.context_sets import load_context_set
 from rmgeco.core.contexts import ContextSet
 from rmgeco.core.registry import check_space, get_context_space, task_defaults
 from rmgeco.core.task import parse_resolution, parse_task_options
-from rmgeco.experiments.run_folder import check_folder, start_folder
+from rmgeco.experiments.run_folder import check_folder, check_outputs, start_folder
 from rmgeco.training.mods import mod_fields, variant_name
 from rmgeco.training.runner import Results, run
 from rmgeco.training.setup import make_setup
@@ -117,6 +117,7 @@ def run_train(command: TrainCommand) -> tuple[Results, str]:
     if command.log == "tensorboard":
         check_tensorboard()
     check_folder(command.out, config, contexts, command.resume)
+    check_outputs(command.out, command.log == "tensorboard")
     start_folder(command.out, config, contexts)
     results = run(setup, source, sets)
     results.save(command.out)

@@ -16,13 +16,16 @@ import json
 from pathlib import Path
 from typing import Any
 
-from rmgeco.atomic import write_text_atomic
+from rmgeco.atomic import check_can_write, write_text_atomic
 from rmgeco.core.context_sets import load_context_set
 from rmgeco.core.contexts import ContextSet
 from rmgeco.experiments.store import MANIFEST, differences
+from rmgeco.training.checkpoint import CHECKPOINT, HISTORY
 from rmgeco.training.train_config import TrainConfig
 
 RUN_FILE, CONTEXTS_FILE = "run.json", "contexts.json"
+WRITTEN_FILES = (RUN_FILE, CONTEXTS_FILE, "eval.csv", "train.csv", "summary.json")
+"""The files a run writes into its folder (beside ``checkpoint/`` and ``tensorboard/``)."""
 MAY_CHANGE = ("total_steps", "progress", "resume", "checkpoint_dir")
 """TrainConfig fields a resume may change: how far the run goes and how it is driven."""
 
@@ -67,6 +70,16 @@ def check_folder(out: Path, config: TrainConfig, contexts: ContextSet, resume: b
     saved = out / CONTEXTS_FILE
     if saved.exists() and load_context_set(saved).to_json() != contexts.to_json():
         raise ValueError(f"--resume: {saved} holds other contexts than these options give")
+
+
+def check_outputs(out: Path, tensorboard: bool) -> None:
+    """Refuse ``out`` unless everything a run writes there can be written (its files, its
+    checkpoint folder and, with ``tensorboard``, the event folders): checked before training,
+    so that a run never trains, moves its checkpoint on, and then fails to write its logs."""
+    check_can_write(out, "the run's files", WRITTEN_FILES)
+    check_can_write(out / "checkpoint", "the run's checkpoints", (CHECKPOINT, HISTORY))
+    if tensorboard:
+        check_can_write(out / "tensorboard", "the TensorBoard event files (--log tensorboard)")
 
 
 def start_folder(out: Path, config: TrainConfig, contexts: ContextSet) -> None:
