@@ -141,6 +141,39 @@ def test_a_run_refuses_outputs_it_cannot_write_before_it_trains(
         check_can_write(Path("/sys/rmgeco"), "the files")  # root may not write there either
 
 
+def test_draw_options_beside_a_contexts_file_must_agree_with_it(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    saved = tmp_path / "office.json"
+    assert main(["contexts", "sample", "--setting", "office", "--num-source", "2",
+                 "--task-option", "max_steps=500", "--out", str(saved)]) == 0  # fmt: skip
+    capsys.readouterr()
+    out = tmp_path / "run"
+    train = ["train", "--contexts", str(saved), "--out", str(out)]
+    tail = f"the contexts of --contexts {saved}"
+    wrong = {  # flags: the start of the message
+        ("--setting", "gn"): f"--setting gn: {tail} are of task office; drop --setting, or "
+        "drop --contexts to draw contexts",
+        ("--context-space", "objects"): f"--context-space objects: {tail} were drawn by space "
+        "tasks",
+        ("--num-source", "5"): f"--num-source 5: {tail} hold 2 source contexts",
+        ("--num-target", "0"): f"--num-target 0: {tail} hold 1 target contexts",
+        ("--context-seed", "3"): f"--context-seed 3: {tail} were drawn with seed 0",
+        ("--resolution", "2"): f"--resolution 2: {tail} have resolution ",
+        ("--task-option", "max_steps=10"): f"--task-option max_steps=10: {tail} were drawn "
+        "with max_steps=500; drop --task-option",
+        ("--task-option", "objects=null"): "--task-option objects=None: ",
+    }
+    for flags, message in wrong.items():
+        assert refused(capsys, [*train, *flags]).startswith(f"rmgeco train: error: {message}")
+    assert not out.exists()
+    # Options that say what the file holds are taken.
+    agreeing = TrainCommand(setting="office", context_space="tasks", num_source=2,
+                            num_target=1, context_seed=0, resolution="1",
+                            task_options=("max_steps=500",), contexts=saved)  # fmt: skip
+    assert agreeing.context_set().to_json() == TrainCommand(contexts=saved).context_set().to_json()
+
+
 def test_config_fields_are_checked_for_type_range_and_finiteness() -> None:
     with pytest.raises(ValueError, match=r"dqn batch_size=True: a whole number, at least 1"):
         DQNConfig(batch_size=True)  # type: ignore[arg-type]

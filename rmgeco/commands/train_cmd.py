@@ -32,6 +32,8 @@ from rmgeco.training.train_config import TrainConfig
 
 COMMAND_TRAINING = TrainConfig(num_seeds=4, total_steps=100_000, eval_interval=5_000)
 """``rmgeco train``'s training defaults."""
+# The draw options' values where none is given (and no --contexts file holds them).
+DEFAULT_SETTING, DEFAULT_NUM_SOURCE, DEFAULT_NUM_TARGET, DEFAULT_CONTEXT_SEED = "gn", 10, 1, 0
 
 
 @dataclass(frozen=True)
@@ -40,14 +42,15 @@ class TrainCommand:
     hyperparameter (flags without prefix: ``--num-seeds``, ``--total-steps``,
     ``--gnn-layer``, ``--algo.learning-rate``)."""
 
-    setting: str = "gn"
-    """Task: a registered task's name (the list is under the usage line)."""
+    setting: str | None = None
+    """Task: a registered task's name (the list is under the usage line); None: gn (with
+    --contexts: the file's)."""
     context_space: str | None = None
     """Context space that draws the task's contexts; None: the task's default."""
-    num_source: int = 10
-    """Source contexts (trained on)."""
-    num_target: int = 1
-    """Target contexts (evaluated on as well)."""
+    num_source: int | None = None
+    """Source contexts (trained on); None: 10."""
+    num_target: int | None = None
+    """Target contexts (evaluated on as well); None: 1."""
     resolution: str | None = None
     """RM resolution, as the task reads it (Multi-Taxi: a sector side in cells, or 'whole');
     None: the task's finest default."""
@@ -56,8 +59,8 @@ class TrainCommand:
     """The task's and the space's options, each KEY=VALUE (VALUE read as JSON when it is) or
     one JSON object; repeat the flag (Multi-Taxi: domain_map=small; Office: max_steps=500).
     The space and the task check them and name what is allowed."""
-    context_seed: int = 0
-    """Seed of the context draw."""
+    context_seed: int | None = None
+    """Seed of the context draw; None: 0."""
     contexts: Path | None = None
     """A saved context set (rmgeco contexts sample) instead of drawing one."""
     mods: tuple[str, ...] = ()
@@ -95,17 +98,53 @@ class TrainCommand:
         )  # fmt: skip
 
     def context_set(self) -> ContextSet:
-        """The saved set, or one drawn from the options."""
+        """The saved set (the options that draw one, where given, must agree with it), or one
+        drawn from the options."""
         if self.contexts is not None:
-            return load_context_set(self.contexts)
-        defaults = task_defaults(self.setting)
+            saved = load_context_set(self.contexts)
+            self._check_agrees(saved)
+            return saved
+        setting = self.setting or DEFAULT_SETTING
+        defaults = task_defaults(setting)
         space = self.context_space or defaults.context_space
-        check_space(space, self.setting)
+        check_space(space, setting)
         return get_context_space(space).sample(
-            self.setting, self.num_source, self.num_target, self.context_seed,
+            setting,
+            DEFAULT_NUM_SOURCE if self.num_source is None else self.num_source,
+            DEFAULT_NUM_TARGET if self.num_target is None else self.num_target,
+            DEFAULT_CONTEXT_SEED if self.context_seed is None else self.context_seed,
             parse_resolution(self.resolution or defaults.resolutions[-1]),
             **parse_task_options(self.task_options),
         )  # fmt: skip
+
+    def _check_agrees(self, saved: ContextSet) -> None:
+        """A draw option given beside ``--contexts`` must say what the file holds: one that
+        differs (another task, another count) would otherwise be ignored without a word."""
+        held = {  # flag: (as given, as saved, what the file holds)
+            "--setting": (self.setting, saved.setting, f"are of task {saved.setting}"),
+            "--context-space": (self.context_space, saved.space,
+                                f"were drawn by space {saved.space}"),
+            "--num-source": (self.num_source, len(saved.source),
+                             f"hold {len(saved.source)} source contexts"),
+            "--num-target": (self.num_target, len(saved.target),
+                             f"hold {len(saved.target)} target contexts"),
+            "--context-seed": (self.context_seed, saved.seed, f"were drawn with seed {saved.seed}"),
+            "--resolution": (self.resolution and parse_resolution(self.resolution),
+                             saved.resolution, f"have resolution {saved.resolution}"),
+        }  # fmt: skip
+        for flag, (given, saved_value, holds) in held.items():
+            if given is not None and given != saved_value:
+                shown = self.resolution if flag == "--resolution" else given
+                self._refuse(f"{flag} {shown}", holds, flag)
+        for key, value in parse_task_options(self.task_options).items():
+            if key not in saved.options or saved.options[key] != value:
+                option = f"{key}={saved.options[key]}" if key in saved.options else f"no {key}"
+                self._refuse(f"--task-option {key}={value}", f"were drawn with {option}",
+                             "--task-option")  # fmt: skip
+
+    def _refuse(self, given: str, held: str, flag: str) -> None:
+        raise ValueError(f"{given}: the contexts of --contexts {self.contexts} {held}; drop "
+                         f"{flag}, or drop --contexts to draw contexts")  # fmt: skip
 
 
 def run_train(command: TrainCommand) -> tuple[Results, str]:
