@@ -109,6 +109,7 @@ def _train(args: list[str]) -> int:
 
     enable_compile_cache()
 
+    TrainCommand.check_typed_modifications(args)
     command = parse_command(
         TrainCommand, TrainCommand.defaults, args, prog="rmgeco train",
         description="Train one algorithm (with any of AS, RS, GECO, CRM) on a context set, all "

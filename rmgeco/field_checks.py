@@ -12,7 +12,7 @@ import math
 from collections.abc import Iterable
 from typing import Any
 
-__all__ = ["check_fields"]
+__all__ = ["check_decay", "check_fields"]
 
 
 def _is_number(value: Any) -> bool:
@@ -63,3 +63,11 @@ def check_fields(
             isinstance(w, int) and not isinstance(w, bool) and w >= 1 for w in value
         ):
             raise _fail(owner, name, value, "a tuple of layer widths, each at least 1")
+
+
+def check_decay(owner: str, start: float, end: float) -> None:
+    """An exploration rate that decays, as its name says: ``end`` at most ``start`` (an
+    ``epsilon_end`` above ``epsilon_start`` explores more the longer it trains)."""
+    if end > start:
+        raise ValueError(f"{owner} epsilon_end={end!r} above epsilon_start={start!r}: "
+                         "epsilon decays from start to end; give an end at most the start")  # fmt: skip

@@ -174,6 +174,25 @@ def test_draw_options_beside_a_contexts_file_must_agree_with_it(
     assert agreeing.context_set().to_json() == TrainCommand(contexts=saved).context_set().to_json()
 
 
+def test_fields_that_cannot_work_together_are_refused_what_was_asked_first(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    with pytest.raises(ValueError, match=r"^dqn batch_size=64 above buffer_size=32: a batch is "
+                                         "drawn from the buffer"):  # fmt: skip
+        DQNConfig(batch_size=64, buffer_size=32)
+    for config in (DQNConfig, PQNConfig):
+        with pytest.raises(ValueError, match=r" epsilon_end=0.9 above epsilon_start=0.1: "
+                                             "epsilon decays from start to end"):  # fmt: skip
+            config(epsilon_start=0.1, epsilon_end=0.9)
+    # A modification the algorithm cannot do is named before the sizes of the defaults: 5,000
+    # steps between evaluations (the default) are no whole number of 7 x 50-step rollouts.
+    pqn = ["train", "--algo", "pqn", "--algo.rollout-length", "7"]
+    assert "CRM needs an off-policy learner" in refused(capsys, [*pqn, "--mods", "CRM"])
+    assert refused(capsys, pqn).endswith(
+        "eval_interval=5000 must be a multiple of pqn's 350 env steps per update: give "
+        "--eval-interval 5250 (and --total-steps a multiple of it), or another update size")  # fmt: skip
+
+
 def test_config_fields_are_checked_for_type_range_and_finiteness() -> None:
     with pytest.raises(ValueError, match=r"dqn batch_size=True: a whole number, at least 1"):
         DQNConfig(batch_size=True)  # type: ignore[arg-type]

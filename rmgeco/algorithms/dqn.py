@@ -74,7 +74,7 @@ from rmgeco.algorithms.inputs import Inputs, Params
 from rmgeco.algorithms.protocol import AlgorithmSpec, Featurize, NetworkSpec, Supports
 from rmgeco.algorithms.q_functions import optimizer, q_values
 from rmgeco.algorithms.replay_buffer import Transition
-from rmgeco.field_checks import check_fields
+from rmgeco.field_checks import check_decay, check_fields
 from rmgeco.nn.networks import QNetwork, make_encoder
 
 EncoderKind = Literal["mlp", "cnn", "mixed"]
@@ -136,6 +136,11 @@ class DQNConfig:
             positive=("learning_rate", "max_grad_norm"), finite=("reward_scale",),
             widths=("obs_hidden", "q_hidden"),
         )  # fmt: skip
+        check_decay("dqn", self.epsilon_start, self.epsilon_end)
+        if self.batch_size > self.buffer_size:
+            raise ValueError(f"dqn batch_size={self.batch_size} above buffer_size="
+                             f"{self.buffer_size}: a batch is drawn from the buffer; give a "
+                             "buffer at least as large as a batch")  # fmt: skip
 
 
 DEFAULT = DQNConfig()

@@ -31,7 +31,7 @@ from rmgeco.algorithms import q_functions
 from rmgeco.algorithms.inputs import Inputs, Params
 from rmgeco.algorithms.protocol import AlgorithmSpec, Featurize, NetworkSpec, Supports
 from rmgeco.algorithms.replay_buffer import Transition
-from rmgeco.field_checks import check_fields
+from rmgeco.field_checks import check_decay, check_fields
 from rmgeco.nn.networks import MLPEncoder, QNetwork
 
 
@@ -87,6 +87,7 @@ class PQNConfig:
             positive=("learning_rate", "max_grad_norm"), finite=("reward_scale",),
             widths=("obs_hidden", "q_hidden"),
         )  # fmt: skip
+        check_decay("pqn", self.epsilon_start, self.epsilon_end)
         if (self.num_envs * self.rollout_length) % self.num_minibatches:
             raise ValueError(
                 f"pqn num_minibatches={self.num_minibatches} must divide the rollout's "

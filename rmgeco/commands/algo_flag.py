@@ -27,11 +27,15 @@ def algo_flag_help() -> str:
             "sets one of its hyperparameters (`--algo NAME --help` lists them).")  # fmt: skip
 
 
-def selector(args: Sequence[str], flag: str, *, takes_value: bool = True) -> str | bool | None:
-    """The value of ``flag`` in ``args`` (the last one given), without consuming anything:
-    ``None`` (or False for a switch) when absent."""
+def selector(
+    args: Sequence[str], flag: str, *, takes_value: bool = True, many: bool = False
+) -> str | bool | list[str] | None:
+    """The value of ``flag`` in ``args`` (the last one given; ``many``: its list of values),
+    without consuming anything: ``None`` (or False for a switch) when absent."""
     parser = argparse.ArgumentParser(add_help=False, allow_abbrev=False)
-    if takes_value:
+    if many:
+        parser.add_argument(flag, dest="value", nargs="*")
+    elif takes_value:
         parser.add_argument(flag, dest="value")
     else:
         parser.add_argument(flag, dest="value", action="store_true")

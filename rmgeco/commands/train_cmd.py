@@ -12,13 +12,15 @@ steps), and checkpoints (``checkpoint/``) from which ``--resume`` continues bit 
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, cast
 
 import tyro
 
-from rmgeco.algorithms import algo_preset
+from rmgeco.algorithms import algo_preset, algo_presets
+from rmgeco.commands.algo_flag import selector
 from rmgeco.core.context_sets import load_context_set
 from rmgeco.core.contexts import ContextSet
 from rmgeco.core.registry import check_space, get_context_space, task_defaults
@@ -28,7 +30,7 @@ from rmgeco.training.mods import mod_fields, variant_name
 from rmgeco.training.runner import Results, run
 from rmgeco.training.setup import make_setup
 from rmgeco.training.tensorboard import LogFormat, check_tensorboard, write_events
-from rmgeco.training.train_config import TrainConfig
+from rmgeco.training.train_config import TrainConfig, check_modifications
 
 COMMAND_TRAINING = TrainConfig(num_seeds=4, total_steps=100_000, eval_interval=5_000)
 """``rmgeco train``'s training defaults."""
@@ -79,6 +81,17 @@ class TrainCommand:
     --out/tensorboard/seed_<i> (the tensorboard extra)."""
     train: Annotated[TrainConfig, tyro.conf.arg(name="")] = COMMAND_TRAINING
     """The training configuration (its flags have no prefix: --num-seeds, --algo.gamma)."""
+
+    @staticmethod
+    def check_typed_modifications(args: Sequence[str]) -> None:
+        """``--mods`` as typed, asked of the ``--algo`` typed, before the rest is parsed: a
+        modification the algorithm cannot do is named first, not a default's size that the
+        algorithm's config does not fit (the config is built before the mods are applied)."""
+        name, mods = selector(args, "--algo"), selector(args, "--mods", many=True)
+        asks_help = any(arg in ("-h", "--help") for arg in args)
+        if mods and not asks_help and (name is None or name in algo_presets()):
+            fields = mod_fields(cast(list[str], mods))
+            check_modifications(algo_preset(cast(str, name or "dqn")), **fields)
 
     @classmethod
     def defaults(cls, algo: str | None = None) -> TrainCommand:

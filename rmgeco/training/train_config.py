@@ -123,6 +123,7 @@ class TrainConfig:
             nonnegative_counts=("early_stopping_min_steps", "dense_eval_steps"),
             fractions=("shaping_gamma",), finite=("rm_reward_scale",),
         )  # fmt: skip
+        self._check_modifications()  # what was asked for first, before the defaults' sizes
         if not 0.0 <= self.gnn_dropout < 1.0:
             raise ValueError(f"train gnn_dropout={self.gnn_dropout!r}: a number in [0, 1)")
         if not isinstance(self.seed, int) or isinstance(self.seed, bool):
@@ -148,25 +149,22 @@ class TrainConfig:
                              f"eval_interval={self.eval_interval}")  # fmt: skip
         if self.geco_frozen and not self.geco:
             raise ValueError("geco_frozen needs geco=True (it freezes the GECO embedding)")
-        self._check_algorithm()
+        self._check_update_size()
 
-    def _check_algorithm(self) -> None:
-        """What the modifications ask of the algorithm, asked of its registration."""
+    def _check_modifications(self) -> None:
+        check_modifications(self.algo, geco=self.geco, counterfactual=self.counterfactual,
+                            abstract_state=self.abstract_state)  # fmt: skip
+
+    def _check_update_size(self) -> None:
+        """Chunks end on an update: the evaluation interval is a whole number of them."""
         spec = spec_of(self.algo)
-        wanted = [("GECO", self.geco, "geco", "needs a network that reads the embedding"),
-                  ("CRM", self.counterfactual, "counterfactual",
-                   "needs an off-policy learner of counterfactual experience"),
-                  ("AS", self.abstract_state, "abstract_state",
-                   "needs an input it could add to (a table indexes the RM state already)")]  # fmt: skip
-        for label, used, ability, why in wanted:
-            if used and not getattr(spec.supports, ability):
-                able = [s.name for s in algorithms().values() if getattr(s.supports, ability)]
-                raise ValueError(f"{label} {why}: {spec.name} ({spec.summary}) has none; "
-                                 f"algorithms with {label}: {', '.join(able)}")  # fmt: skip
         steps = spec.env_steps_per_update(self.algo)
         if self.eval_interval % steps:
+            fits = -(-self.eval_interval // steps) * steps
             raise ValueError(f"eval_interval={self.eval_interval} must be a multiple of "
-                             f"{spec.name}'s {steps} env steps per update")  # fmt: skip
+                             f"{spec.name}'s {steps} env steps per update: give "
+                             f"--eval-interval {fits} (and --total-steps a multiple of it), "
+                             "or another update size")  # fmt: skip
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able, with the algorithm's name beside its fields (``algo.name``)."""
@@ -213,3 +211,23 @@ class TrainConfig:
         names.append(("GECOUPT" if self.geco_frozen else "GECO", self.geco))
         names.append(("CRM", self.counterfactual))
         return tuple(name for name, used in names if used)
+
+
+def check_modifications(
+    algo: Any, *, geco: bool = False, counterfactual: bool = False, abstract_state: bool = False,
+    **_: Any,
+) -> None:  # fmt: skip
+    """What the modifications ask of the algorithm ``algo`` (a config), asked of its
+    registration: ValueError naming the modification and the algorithms that can do it.
+    Other :func:`~rmgeco.training.mods.mod_fields` (shaping, frozen GECO) ask nothing."""
+    spec = spec_of(algo)
+    wanted = [("GECO", geco, "geco", "needs a network that reads the embedding"),
+              ("CRM", counterfactual, "counterfactual",
+               "needs an off-policy learner of counterfactual experience"),
+              ("AS", abstract_state, "abstract_state",
+               "needs an input it could add to (a table indexes the RM state already)")]  # fmt: skip
+    for label, used, ability, why in wanted:
+        if used and not getattr(spec.supports, ability):
+            able = [s.name for s in algorithms().values() if getattr(s.supports, ability)]
+            raise ValueError(f"{label} {why}: {spec.name} ({spec.summary}) has none; "
+                             f"algorithms with {label}: {', '.join(able)}")  # fmt: skip

@@ -20,8 +20,8 @@ from rmgeco.training.train_config import TrainConfig
 
 SEEDS, EPISODES, PICKUP = 2, 3, 4
 STARTS = {"source": [(3, 3), (2, 1)], "target": [(1, 3)]}  # the passenger waits at (0, 0)
-CONFIG = TrainConfig(algo=dataclasses.replace(DEFAULT, buffer_size=8), num_seeds=SEEDS,
-                     eval_episodes=EPISODES, progress=False)  # fmt: skip
+CONFIG = TrainConfig(algo=dataclasses.replace(DEFAULT, buffer_size=8, batch_size=8),
+                     num_seeds=SEEDS, eval_episodes=EPISODES, progress=False)  # fmt: skip
 
 
 @functools.cache
