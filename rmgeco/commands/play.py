@@ -9,6 +9,7 @@ shown instead.
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass
@@ -55,6 +56,17 @@ class PlayConfig:
     seed: int = 0
     """PRNG seed of the first episode."""
 
+    def check_used(self) -> None:
+        """Refuse an option the chosen world would ignore (Multi-Taxi's, with the Office)."""
+        if self.env == "office":
+            taxi_only = [f for f in dataclasses.fields(self)
+                         if f.name not in ("env", "max_steps", "seed")
+                         and getattr(self, f.name) != f.default]  # fmt: skip
+            if taxi_only:
+                flags = ", ".join(f"--{f.name.replace('_', '-')}" for f in taxi_only)
+                raise ValueError(f"{flags}: Multi-Taxi's options; the Office world reads "
+                                 "only --max-steps and --seed")  # fmt: skip
+
 
 def action_for(key: str, names: list[str], keys: Mapping[str, str] = KEY_ACTIONS) -> int | None:
     """The action index a key stands for in this env (``keys``: key -> action name), or None."""
@@ -65,6 +77,7 @@ def action_for(key: str, names: list[str], keys: Mapping[str, str] = KEY_ACTIONS
 def play(config: PlayConfig, keys: Iterable[str], show: Callable[[str], None] = print) -> float:
     """Run a session on a stream of keys; returns the return of the last episode (0 in the
     Office world, which pays no reward of its own)."""
+    config.check_used()
     if config.env == "office":
         play_office(config, keys, show)
         return 0.0

@@ -55,6 +55,11 @@ def test_cli_play_office_reads_keys_from_stdin(monkeypatch, capsys):
     assert main(["play", "--env", "office"]) == 0
     out = capsys.readouterr().out
     assert "agent (2, 1), time 0, labels -" in out and "up: seen -" in out
+    # Multi-Taxi's options would be ignored by the Office world: refused, naming them.
+    assert main(["play", "--env", "office", "--map", "xyz", "--num-passengers", "3"]) == 2
+    assert capsys.readouterr().err == (
+        "rmgeco play: error: --map, --num-passengers: Multi-Taxi's options; the Office world "
+        "reads only --max-steps and --seed\n")  # fmt: skip
 
 
 def test_reset_on_done_restarts_at_the_limit():
