@@ -258,12 +258,13 @@ def plot_store(
     (:mod:`rmgeco.experiments.context_plots`)."""
     folder = Path(folder)
     check_formats(formats)
-    if (folder / MANIFEST).is_file():
-        ResultsStore.load(folder)  # refuses a manifest edited by hand or damaged
+    # A study's store refuses a manifest edited by hand or damaged, and an evals.csv that
+    # does not hold its units' rows.
+    store = ResultsStore.load(folder) if (folder / MANIFEST).is_file() else None
     if not (folder / EVALS).is_file():
         raise ValueError(f"{folder} has no {EVALS}: run `rmgeco reproduce <preset> --out "
                          f"{folder}` (or `rmgeco transfer ... --out {folder}`) first")  # fmt: skip
-    evals = read_table(folder / EVALS)
+    evals = read_table(folder / EVALS) if store is None else store.read_evals()
     if not evals:
         raise ValueError(f"{folder / EVALS} has no evaluation rows: nothing to plot")
     target = folder / "plots" if out is None else Path(out)

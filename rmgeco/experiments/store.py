@@ -393,28 +393,43 @@ class ResultsStore:
     def write_evals(self) -> Path:
         """Rebuild ``evals.csv`` from the done units: units sorted by name, each unit's rows
         in its order; columns :data:`EVAL_COLUMNS`, then the others in first-seen order."""
-        tables = []
-        for unit in self.done_units():
-            table, marker = self._paths(unit)
-            data = table.read_bytes()
-            if hashlib.sha256(data).hexdigest() != self._marker(marker).get("csv_sha256"):
-                raise StoreError(f"{table} differs from what was saved; remove it and its "
-                                 ".done marker to redo the unit")  # fmt: skip
-            tables.append(list(csv.DictReader(io.StringIO(data.decode("utf-8")))))
-        text = _table([row for rows in tables for row in rows], EVAL_COLUMNS, EVALS)
-        write_text_atomic(self.folder / EVALS, text)
+        write_text_atomic(self.folder / EVALS, self._evals_text())
         return self.folder / EVALS
 
+    def _evals_text(self) -> str:
+        """The text of ``evals.csv`` as the done units make it (each checked against the
+        checksum in its marker)."""
+        tables = [list(csv.DictReader(io.StringIO(self._unit_text(unit))))
+                  for unit in self.done_units()]  # fmt: skip
+        return _table([row for rows in tables for row in rows], EVAL_COLUMNS, EVALS)
+
+    def _unit_text(self, unit: str) -> str:
+        table, marker = self._paths(unit)
+        data = table.read_bytes()
+        if hashlib.sha256(data).hexdigest() != self._marker(marker).get("csv_sha256"):
+            raise StoreError(f"{table} differs from what was saved (cut short or edited?); "
+                             f"remove it and {marker.name} to redo the unit")  # fmt: skip
+        return data.decode("utf-8")
+
     def read_unit(self, unit: str) -> list[dict[str, Any]]:
-        """A done unit's evaluation rows, typed (see :func:`read_table`)."""
+        """A done unit's evaluation rows, typed (see :func:`read_table`), once its file is
+        checked against the checksum in its done marker."""
         if not self.is_done(unit):
             raise StoreError(f"unit {unit!r} is not done in {self.folder}")
         table, marker = self._paths(unit)
-        return read_table(table, f"remove it and {marker.name} to redo the unit")
+        rows = read_table(table, f"remove it and {marker.name} to redo the unit")
+        self._unit_text(unit)  # after read_table, which names a file that is not UTF-8
+        return rows
 
     def read_evals(self) -> list[dict[str, Any]]:
-        """``evals.csv`` as typed rows (see :func:`read_table`)."""
-        return read_table(self.folder / EVALS)
+        """``evals.csv`` as typed rows (see :func:`read_table`), once checked to hold what
+        the done units make: a file cut short at a line's end, or edited, is refused rather
+        than read as a part of the study."""
+        rows = read_table(self.folder / EVALS)
+        if (self.folder / EVALS).read_text(encoding="utf-8") != self._evals_text():
+            raise StoreError(f"{self.folder / EVALS} does not hold the rows of the done units "
+                             f"(cut short or edited?); {REBUILD}")  # fmt: skip
+        return rows
 
     def write_metrics(self, rows: Iterable[Mapping[str, Any]]) -> Path:
         """``metrics.csv``: one row per variant, metric, statistic (with ``value``), plus any
