@@ -1,11 +1,14 @@
 """The suite's compile levels (tests/compile_flags.py): quick everywhere, XLA's default level
-for the tests marked ``full_compile``."""
+for the tests marked ``full_compile``; coverage paused while JAX compiles
+(tests/coverage_pause.py)."""
 
 from __future__ import annotations
 
 import os
+import sys
 
 import jax
+import jax.numpy as jnp
 import pytest
 from jax._src import compiler
 
@@ -28,3 +31,21 @@ def test_the_suite_and_the_processes_it_starts_compile_quickly() -> None:
 def test_a_full_compile_test_compiles_at_the_default_level() -> None:
     assert not jax.config.read("jax_disable_most_optimizations")
     assert llvm_level() == 3
+
+
+def test_coverage_pauses_while_jax_lowers_and_resumes_with_its_own_tracer() -> None:
+    tracer = sys.gettrace()
+    if type(tracer).__name__ != "CTracer":
+        pytest.skip("not measured by coverage here (make test measures it)")
+    during: list[object] = []
+
+    def lowered(event: str, duration: float, **_: object) -> None:
+        if event == "/jax/core/compile/jaxpr_to_mlir_module_duration":
+            during.append(sys.gettrace())  # inside the lowering step: paused
+
+    jax.monitoring.register_event_duration_secs_listener(lowered)
+    try:
+        jax.jit(lambda x: x * 3.0 + 1.0)(jnp.arange(13.0))  # a shape no other test compiles
+    finally:
+        jax.monitoring.unregister_event_duration_listener(lowered)
+    assert during and all(t is None for t in during) and sys.gettrace() is tracer
