@@ -34,6 +34,14 @@ def pytest_configure(config: pytest.Config) -> None:
         enable_compile_cache()
 
 
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """The tests marked ``slow`` first, each group keeping its order. xdist hands tests out
+    in collection order as workers free up, so the long ones start early and the short ones
+    fill both workers' ends (longest first: the workers finish together, not one of them a
+    minute after the other)."""
+    items.sort(key=lambda item: item.get_closest_marker("slow") is None)
+
+
 @pytest.fixture(autouse=True)
 def _compile_level(request: pytest.FixtureRequest) -> Iterator[None]:
     if request.node.get_closest_marker("full_compile") is None:

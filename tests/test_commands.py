@@ -58,3 +58,15 @@ def test_rm_show_names_bad_environments_and_tasks(capsys):
     assert "office has no task 'gn'; allowed: office" in capsys.readouterr().err
     assert main(["rm", "show", "--task-option", "task=t1"]) == 2  # a Multi-Taxi setting has none
     assert "gn: unknown option(s) 'task'" in capsys.readouterr().err
+
+
+def test_rm_show_refuses_draw_options_without_a_context_space(capsys):
+    # Without --context-space the task's own options make the context: a seed or an index
+    # would pick nothing, so they are refused rather than ignored.
+    assert main(["rm", "show", "--env", "office", "--seed", "5"]) == 2
+    err = capsys.readouterr().err
+    assert "--seed 5: pick a context drawn by --context-space; give one, or drop them" in err
+    assert main(["rm", "show", "--seed", "1", "--index", "2"]) == 2
+    assert "--seed 1, --index 2: pick a context drawn by --context-space" in capsys.readouterr().err
+    assert main(["rm", "show", "--context-space", "obstacles", "--index", "-1"]) == 2
+    assert "--index -1: give 0 or more" in capsys.readouterr().err

@@ -43,10 +43,10 @@ class RMShowConfig:
     """The task's and the space's options, each KEY=VALUE (VALUE read as JSON when it is) or
     one JSON object; repeat the flag (Multi-Taxi: domain_map=small, observe_entities=true;
     Office: max_steps=500). The space and the task check them and name what is allowed."""
-    seed: int = 0
-    """Seed of the context draw."""
-    index: int = 0
-    """Which source context of the draw to show."""
+    seed: int | None = None
+    """Seed of the context draw (with --context-space); None: 0."""
+    index: int | None = None
+    """Which source context of the draw to show (with --context-space); None: the first."""
     gamma: float = 0.9
     """Discount of the shaping potentials."""
     out: Path | None = None
@@ -67,14 +67,23 @@ def task_and_context(config: RMShowConfig) -> tuple[Task, Context]:
     resolution = parse_resolution(config.resolution or task_defaults(setting).resolutions[-1])
     options = parse_task_options(config.task_options)
     if config.context_space is None:
+        draw_options = [
+            f"--{name} {value}"
+            for name, value in (("seed", config.seed), ("index", config.index))
+            if value is not None
+        ]
+        if draw_options:  # they pick a drawn context; without a space nothing is drawn
+            raise ValueError(f"{', '.join(draw_options)}: pick a context drawn by "
+                             "--context-space; give one, or drop them")  # fmt: skip
         task = make_task(setting, options, resolution)
         return task, task.context({})
-    if config.index < 0:
-        raise ValueError(f"index {config.index}; give 0 or more")
+    index = config.index or 0
+    if index < 0:
+        raise ValueError(f"--index {index}: give 0 or more")
     space = get_context_space(config.context_space)
-    contexts = space.sample(setting, config.index + 1, 0, config.seed, resolution,
+    contexts = space.sample(setting, index + 1, 0, config.seed or 0, resolution,
                             **options)  # fmt: skip
-    return contexts.task, contexts.source[config.index]
+    return contexts.task, contexts.source[index]
 
 
 def machine_for(config: RMShowConfig) -> RewardMachine:

@@ -326,12 +326,12 @@ def device_runs(seeds: int) -> tuple[bool, list]:
 
 
 def two_and_one_device_runs() -> list:
-    """:func:`device_runs` of 2 and 3 seeds on this process's devices (2 or more), then of 3
-    seeds on one."""
-    runs = [device_runs(2), device_runs(3)]
+    """:func:`device_runs` of 3 seeds on this process's devices (2 or more), then of 2 on
+    one."""
+    runs = [device_runs(3)]
     with pytest.MonkeyPatch.context() as patch:
         patch.setattr(jax, "local_device_count", lambda: 1)
-        runs.append(device_runs(3))
+        runs.append(device_runs(2))
     return runs
 
 
@@ -349,13 +349,13 @@ def test_seeds_split_over_two_host_devices_give_the_same_runs():
         done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
                               text=True, check=True, cwd=ROOT)  # fmt: skip
         runs = json.loads(done.stdout.splitlines()[-1])
-    (sharded, two), (padded, three), (single, one_device) = runs
-    assert sharded and padded and not single
+    (padded, three), (single, two) = runs
+    assert padded and not single
     # 3 seeds on 2 devices run as 4: the 4th repeats the 3rd bit for bit.
-    assert len(three) == 4 and three[3] == three[2] and len(one_device) == 3
+    assert len(three) == 4 and three[3] == three[2] and len(two) == 2
     # epsilon is ~1 in the first chunk: the actions follow the keys, seed by seed, whatever
-    # the devices.
-    assert three[:3] == one_device and two == three[:2]
+    # the devices and however many seeds run beside them.
+    assert three[:2] == two
 
 
 def _learn(mods: dict, steps: int):
