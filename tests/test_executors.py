@@ -4,6 +4,7 @@ one (a killed worker retried, a killed driver resumed, to the local store byte f
 from __future__ import annotations
 
 import os
+import random
 import re
 import signal
 import socket
@@ -139,9 +140,14 @@ def test_a_ray_study_with_a_worker_and_then_its_driver_killed_resumes_to_the_loc
 ) -> None:
     # One study, two kills (one run of the study on Ray costs half a minute of compiling):
     # a worker killed inside a unit is retried by Ray while the driver goes on; the driver,
-    # killed once a unit is done, is resumed by another. The drivers join the running
+    # killed after a number of finished units drawn at random and a random fraction of a
+    # second more (named when it fails), is resumed by another. The drivers join the running
     # cluster, which outlives the killed one (as a cluster started with `ray start` does);
     # Ray ends the tasks of a driver that died.
+    seed = random.randrange(2**32)
+    draw = random.Random(seed)
+    kill_after, delay = draw.randint(1, len(plan(TINY)) - 2), draw.uniform(0.0, 0.5)
+    moment = f"seed {seed}: the driver killed {delay:.2f} s after its unit {kill_after}"
     address = local_cluster.get_runtime_context().gcs_address
     env = {**os.environ, "XLA_FLAGS": XLA_FLAGS}
     out = tmp_path / "study"
@@ -159,21 +165,23 @@ def test_a_ray_study_with_a_worker_and_then_its_driver_killed_resumes_to_the_loc
     os.kill(busy[0], signal.SIGKILL)
     # Units are still done after the worker's death: the driver went on (a failed task, not
     # retried, would have ended it with an error).
-    while not list((out / "units").glob("*.done")) and time.monotonic() < deadline:
-        assert driver.poll() is None, "the driver ended when its worker was killed"
-        time.sleep(0.1)
+    while len(list((out / "units").glob("*.done"))) < kill_after:
+        assert driver.poll() is None, f"the driver ended when its worker was killed; {moment}"
+        assert time.monotonic() < deadline, moment
+        time.sleep(0.05)
+    time.sleep(delay)
     driver.send_signal(signal.SIGKILL)
     driver.wait()
     done = len(list((out / "units").glob("*.done")))
-    assert 1 <= done < len(plan(TINY)) and not (out / "evals.csv").exists()
+    assert kill_after <= done < len(plan(TINY)) and not (out / "evals.csv").exists(), moment
     # Resumed by this process (another driver of the cluster, its Ray executor measured).
     lines: list[str] = []
     run_study(TINY, out, resume=True, report=lines.append,
               executor=make_executor(ExecutorOptions("ray")))  # fmt: skip
     # A worker busy when its driver died may still have saved its unit before Ray ended it.
     resumed_from = re.fullmatch(r"resuming: (\d+) of (\d+) runs already done", lines[0])
-    assert resumed_from is not None, lines
-    assert done <= int(resumed_from[1]) < int(resumed_from[2]) == len(plan(TINY))
+    assert resumed_from is not None, (lines, moment)
+    assert done <= int(resumed_from[1]) < int(resumed_from[2]) == len(plan(TINY)), moment
     _same(tiny_store, out)
     # One line per unit it ran, the last with the study's end; every unit's seconds in its
     # done marker.

@@ -2,12 +2,19 @@
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import os
+import random
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
 
 from rmgeco.cli import main
+from rmgeco.training.checkpoint import CHECKPOINT
 from rmgeco.training.mods import mod_fields, parse_mods, variant_name
 from rmgeco.training.tensorboard import read_scalars
 
@@ -15,9 +22,50 @@ TINY = ["--num-source", "1", "--num-target", "1", "--num-seeds", "2", "--eval-in
         "--eval-episodes", "2", "--no-progress"]  # fmt: skip
 
 
-def rows(folder: Path) -> list[dict[str, str]]:
-    with open(folder / "eval.csv") as handle:
+def rows(folder: Path, name: str = "eval.csv") -> list[dict[str, str]]:
+    with open(folder / name) as handle:
         return list(csv.DictReader(handle))
+
+
+def timeless(folder: Path) -> dict:
+    """What a run wrote, but for its timings: eval.csv's bytes, train.csv without its sps
+    column, and each seed's TensorBoard scalars without charts/SPS."""
+    train = [{k: v for k, v in row.items() if k != "sps"} for row in rows(folder, "train.csv")]
+    events = {seed.name: {tag: values for tag, values in read_scalars(seed).items()
+                          if tag != "charts/SPS"}
+              for seed in sorted((folder / "tensorboard").iterdir())}  # fmt: skip
+    return {"eval": (folder / "eval.csv").read_bytes(), "train": train, "events": events}
+
+
+def killed_at_random_and_resumed(args: list[str], out: Path, seed: int) -> str:
+    """Run ``rmgeco *args`` (``train ...``) in a process of its own, SIGKILL it at a moment drawn
+    from ``seed`` (after 0 to 3 of its checkpoints, then up to a second more: while it
+    compiles, between chunks, while it writes its tables or event files, or after it
+    ended), and resume it here; returns the moment, for the assertion messages."""
+    draw = random.Random(seed)
+    checkpoints, delay = draw.randrange(4), draw.uniform(0.0, 1.0)
+    process = subprocess.Popen([sys.executable, "-m", "rmgeco.cli", *args, "--out",
+                                str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)  # fmt: skip
+    seen: set[int] = set()  # the checkpoint's inodes: each save replaces the file
+
+    def reached() -> bool:
+        if not (out / "run.json").exists():
+            return False
+        with contextlib.suppress(FileNotFoundError):
+            seen.add(os.stat(out / "checkpoint" / CHECKPOINT).st_ino)
+        return len(seen) >= checkpoints
+
+    deadline = time.monotonic() + 300
+    while process.poll() is None and not reached() and time.monotonic() < deadline:
+        time.sleep(0.01)
+    time.sleep(delay)
+    process.kill()
+    _, err = process.communicate()
+    moment = (f"seed {seed}: killed {delay:.2f} s after checkpoint {len(seen)} "
+              f"(exit status {process.returncode})")  # fmt: skip
+    assert process.returncode in (0, -9), f"{moment}\n{err.decode()}"
+    assert main([*args, "--resume", "--out", str(out)]) == 0, moment
+    return moment
 
 
 def test_mods_parse_in_canonical_order_and_refuse_unknown_names() -> None:
@@ -31,11 +79,12 @@ def test_mods_parse_in_canonical_order_and_refuse_unknown_names() -> None:
 
 
 @pytest.mark.slow
-def test_train_writes_evaluations_refuses_to_overwrite_and_resumes(
+def test_train_writes_evaluations_refuses_to_overwrite_and_resumes_even_killed(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     out = tmp_path / "run"
-    args = ["train", *TINY, "--mods", "AS", "RS", "--out", str(out), "--log", "tensorboard"]
+    flags = ["train", *TINY, "--mods", "AS", "RS", "--log", "tensorboard"]
+    args = [*flags, "--out", str(out)]
     assert main([*args, "--total-steps", "1000"]) == 0
     assert "AS+RS on gn / obstacles: 2 seeds, 1,000 steps" in capsys.readouterr().out
     first = rows(out)
@@ -46,6 +95,10 @@ def test_train_writes_evaluations_refuses_to_overwrite_and_resumes(
     }
     assert main([*args, "--total-steps", "1000"]) == 2
     assert "pass --resume" in capsys.readouterr().err
+    assert main([*args, "--total-steps", "1000", "--resume"]) == 0  # a run that had ended
+    assert capsys.readouterr().out.endswith(
+        "\n  nothing left to train: the checkpoint was at step 1,000\n")  # fmt: skip
+    assert rows(out) == first
     assert main([*args, "--total-steps", "1500", "--resume"]) == 0
     resumed = rows(out)
     assert resumed[: len(first)] == first  # the history is kept, not recomputed
@@ -63,6 +116,13 @@ def test_train_writes_evaluations_refuses_to_overwrite_and_resumes(
         assert [v for _, v in scalars["charts/epsilon"]] == pytest.approx(
             [float(r["epsilon"]) for r in train])  # fmt: skip
         assert all(float(r["sps"]) > 0 for r in train)
+    # The same run to 1,500 steps, killed at a random moment and resumed, writes what the
+    # run above wrote (a run to 1,000 steps resumed to 1,500 is the run to 1,500), timings
+    # aside. The moment is drawn afresh each time and named when it fails.
+    killed = tmp_path / "killed"
+    moment = killed_at_random_and_resumed([*flags, "--total-steps", "1500"], killed,
+                                          random.randrange(2**32))  # fmt: skip
+    assert timeless(killed) == timeless(out), moment
 
 
 def test_train_runs_tabular_q_learning_with_crm_on_office(

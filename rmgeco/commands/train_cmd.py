@@ -184,6 +184,9 @@ def run_train(command: TrainCommand) -> tuple[Results, str]:
             success = sum(r["success"] for r in rows) / len(rows)
             ret = sum(r["return"] for r in rows) / len(rows)
             report.append(f"  {name}: greedy success {success:.2f}, return {ret:.1f}")
+    if not results.timings["trained_steps"]:  # a resume of a run that had ended
+        report.append(f"  nothing left to train: the checkpoint was at step {final:,}")
+        return results, "\n".join(report)
     compiling = (
         ", its one chunk with the compile" if results.timings["rate_includes_compile"] else ""
     )

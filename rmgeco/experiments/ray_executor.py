@@ -25,6 +25,9 @@ for them forever, without a word): a unit asking for more CPUs or GPUs than the 
 and an address (``host:port``, ``ray://host:port``) where nothing answers within
 :data:`CONNECT_SECONDS`.
 
+A local cluster (no address) is started under a reaper (:mod:`~rmgeco.experiments.
+ray_reaper`): a driver killed with SIGKILL leaves none of its cluster's processes running.
+
 Faults: a unit whose worker dies (killed, out of memory, node lost) is started again, up to
 ``unit_retries`` times; a retry redoes the unit from its seeds, so the study ends the same.
 A unit that fails with an error fails the study (the other tasks are cancelled); the units
@@ -38,8 +41,9 @@ import os
 import socket
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
+from rmgeco.experiments import ray_reaper
 from rmgeco.experiments.executor_options import ExecutorOptions
 from rmgeco.experiments.executors import StudyProgress
 from rmgeco.experiments.programs import Programs
@@ -98,6 +102,8 @@ class RayExecutor:
 
     options: ExecutorOptions
     started_here: bool
+    reaper: IO[bytes] | None = None
+    """The pipe to the reaper of the local cluster started here (none where joined)."""
 
     @classmethod
     def start(cls, options: ExecutorOptions) -> RayExecutor:
@@ -112,9 +118,11 @@ class RayExecutor:
                              f"cluster at {address} has its own")  # fmt: skip
         if address is not None:
             check_reachable(address)
+        # Before the cluster starts, so that a start that fails half-way is reaped too.
+        reaper = ray_reaper.guard() if address is None else None
         ray.init(address=address, num_cpus=options.ray_cpus, include_dashboard=False,
                  runtime_env={"env_vars": worker_env(options)}, logging_level="warning")  # fmt: skip
-        return cls(options, started_here=True)
+        return cls(options, started_here=True, reaper=reaper)
 
     def run(
         self, config: ExperimentConfig, store: ResultsStore, units: Sequence[Unit],
@@ -147,6 +155,7 @@ class RayExecutor:
         finally:
             if self.started_here:
                 ray.shutdown()
+                ray_reaper.release(self.reaper)
 
 
 def check_reachable(address: str, timeout: float = CONNECT_SECONDS) -> None:

@@ -67,7 +67,9 @@ class Results:
     """Each seed's parameters at its best mean source return (seed-batched)."""
     early: EarlyStopping
     timings: dict[str, float] = field(default_factory=dict)
-    """steps_per_second (aggregate env steps, learning included), compile_seconds, ..."""
+    """steps_per_second (aggregate env steps, learning included), trained_steps (the env
+    steps of all seeds trained by this call: 0 for a resumed run that was done),
+    compile_seconds, ..."""
 
     def save(self, folder: str | Path) -> None:
         """``eval.csv``, ``train.csv`` and ``summary.json`` in ``folder``, written atomically."""

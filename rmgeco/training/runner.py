@@ -143,7 +143,7 @@ class Runner:
         loop.train(folder)
         timings = loop.timings
         timings.update(_rate(timings.pop("steps"), timings.pop("steady_seconds"),
-                             timings.pop("all_steps"), timings["train_seconds"]))  # fmt: skip
+                             timings["trained_steps"], timings["train_seconds"]))  # fmt: skip
         timings["compile_seconds"] = _compile_seconds[0] - start_compile
         timings["devices"] = float(self.trainer.devices if self.trainer.sharded else 1)
         return real_seeds(Results(config, run.eval_rows, run.train_rows, run.state, run.best,
@@ -158,13 +158,13 @@ class Runner:
         return config
 
 
-def _rate(steps: float, steady: float, all_steps: float, seconds: float) -> dict[str, float]:
+def _rate(steps: float, steady: float, trained: float, seconds: float) -> dict[str, float]:
     """Env steps per second over the chunks after the process's first (which compiles);
     a run of one chunk (or resumed with one to go) has only that one, compile included,
     which says more than no rate at all (``rate_includes_compile`` 1)."""
     if steady:
         return {"steps_per_second": steps / steady, "rate_includes_compile": 0.0}
-    return {"steps_per_second": all_steps / seconds if seconds else 0.0,
+    return {"steps_per_second": trained / seconds if seconds else 0.0,
             "rate_includes_compile": 1.0}  # fmt: skip
 
 
@@ -174,7 +174,7 @@ class _Loop:
     def __init__(self, runner: Runner, config: TrainConfig, run: _Run, eval_keys: jax.Array):
         self.runner, self.config, self.run, self.eval_keys = runner, config, run, eval_keys
         self.timings = dict.fromkeys(
-            ("train_seconds", "eval_seconds", "steps", "steady_seconds", "all_steps"), 0.0
+            ("train_seconds", "eval_seconds", "steps", "steady_seconds", "trained_steps"), 0.0
         )
 
     def evaluate(self, step: int) -> str:
@@ -198,7 +198,7 @@ class _Loop:
         step = int(run.state.step)  # waits for the chunk
         seconds = time.perf_counter() - began
         self.timings["train_seconds"] += seconds
-        self.timings["all_steps"] += config.eval_interval * config.num_seeds
+        self.timings["trained_steps"] += config.eval_interval * config.num_seeds
         if not first:  # the first chunk of a process includes compiling it
             self.timings["steps"] += config.eval_interval * config.num_seeds
             self.timings["steady_seconds"] += seconds
