@@ -31,35 +31,42 @@ def gone_within(pids: dict[int, int | None], seconds: float) -> list[int]:
     return left
 
 
-def driver(then: str) -> tuple[subprocess.Popen[bytes], int]:
-    """A process that starts the reaper and a child of its own session (as Ray's agents
-    are: out of reach of its fate sharing), runs ``then``, and sleeps; returns it and the
-    child's PID."""
+def driver(then: str) -> tuple[subprocess.Popen[bytes], int, int]:
+    """A process that starts the reaper, a child of its own session titled as Ray's agents
+    are (out of reach of Ray's fate sharing, as they are) and one that is not Ray's, runs
+    ``then``, and sleeps; returns it and its children's PIDs."""
     # The reaper's module loaded from its file: importing rmgeco (JAX) would take seconds.
     code = ("import importlib.util, subprocess, sys, time\n"
             f"spec = importlib.util.spec_from_file_location('ray_reaper', {str(REAPER)!r})\n"
             "ray_reaper = importlib.util.module_from_spec(spec)\n"
             "spec.loader.exec_module(ray_reaper)\n"
             "pipe = ray_reaper.guard()\n"
-            "child = subprocess.Popen(['sleep', '300'], start_new_session=True)\n"
+            "child = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(300)',\n"
+            "                          'ray::FakeAgent'], start_new_session=True)\n"
+            "other = subprocess.Popen(['sleep', '300'], start_new_session=True)\n"
             f"{then}\n"
-            "print(child.pid, flush=True)\n"
+            "print(child.pid, other.pid, flush=True)\n"
             "time.sleep(300)\n")  # fmt: skip
     process = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, cwd=ROOT)
     assert process.stdout is not None
-    return process, int(process.stdout.readline())
+    child, other = map(int, process.stdout.readline().split())
+    return process, child, other
 
 
-def test_a_killed_driver_leaves_no_descendant_running() -> None:
-    process, child = driver(then="time.sleep(1.5)")  # the reaper has recorded the child
-    started = start_time(child)
+def test_a_killed_driver_leaves_none_of_its_ray_processes_running() -> None:
+    process, child, other = driver(then="time.sleep(1.5)")  # the reaper has recorded them
+    started, other_started = start_time(child), start_time(other)
     process.kill()
     process.wait()
-    assert gone_within({child: started}, 10) == []
+    try:
+        assert gone_within({child: started}, 10) == []
+        assert alive(other, other_started)  # not Ray's: not the reaper's to end
+    finally:
+        os.kill(other, signal.SIGKILL)
 
 
 def test_a_driver_that_shut_its_cluster_down_leaves_its_processes_alone() -> None:
-    process, child = driver(then="time.sleep(1.5); ray_reaper.release(pipe)")
+    process, child, other = driver(then="time.sleep(1.5); ray_reaper.release(pipe)")
     started = start_time(child)
     process.kill()
     process.wait()
@@ -68,6 +75,7 @@ def test_a_driver_that_shut_its_cluster_down_leaves_its_processes_alone() -> Non
         assert alive(child, started)
     finally:
         os.kill(child, signal.SIGKILL)
+        os.kill(other, signal.SIGKILL)
 
 
 def test_a_reaper_not_started_by_the_driver_it_names_does_nothing() -> None:

@@ -7,8 +7,8 @@ Ray 2.60 on Linux, ``ray::DashboardAgent`` and ``ray::RuntimeEnvAgent`` ran on, 
 after every one of three such kills (``tests/test_ray_reaper.py`` kills one).
 
 :func:`guard` starts a reaper beside the driver: a small process of its own session (a
-terminal's Ctrl-C does not reach it) that records the driver's descendants every
-:data:`POLL_SECONDS` and, once the driver is gone without having said ``stop``, kills every
+terminal's Ctrl-C does not reach it) that records the driver's descendants that are Ray's
+every :data:`POLL_SECONDS` and, once the driver is gone without having said ``stop``, kills every
 recorded process still running (each known by its PID and start time, so a PID taken by a
 new process is left alone). Linux only (it reads ``/proc``); elsewhere :func:`guard`
 starts nothing, and a driver killed with SIGKILL may leave its cluster running (``ray stop``
@@ -43,6 +43,15 @@ def start_time(pid: int) -> int | None:
         return None
     # The command name (2nd field) is in parentheses and may hold spaces: split after it.
     return int(stat.rpartition(")")[2].split()[19])
+
+
+def is_ray(pid: int) -> bool:
+    """Whether ``pid``'s command line names Ray (its binaries and scripts live under a
+    ``ray`` folder; its workers and agents are titled ``ray::...``)."""
+    try:
+        return b"ray" in (PROC / str(pid) / "cmdline").read_bytes()
+    except OSError:
+        return False
 
 
 def parents() -> dict[int, int]:
@@ -102,7 +111,8 @@ def reap(driver: int, stdin: IO[bytes], poll: float = POLL_SECONDS) -> list[int]
         if os.getppid() != driver:
             break  # the tree may already show the driver's children under their new parent
         for pid in descendants(driver, tree) - {os.getpid(), 1} - set(recorded):
-            recorded[pid] = start_time(pid)
+            if is_ray(pid):  # the driver's other children are not the cluster's
+                recorded[pid] = start_time(pid)
         try:
             chunk = stdin.read()
         except OSError:
