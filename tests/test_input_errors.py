@@ -51,6 +51,10 @@ def refused(capsys: pytest.CaptureFixture[str], args: list[str]) -> str:
         (["--contexts", "/nonexistent/contexts.json"], "No such file or directory"),
         (["--algo", "qlearning", "--setting", "office", "--context-space", "tasks",
           "--mods", "GECO"], "GECO needs a network"),
+        (["--setting", "office", "--num-source", "1", "--algo.encoder", "cnn"], "--algo.encoder cnn reads a uint8 "
+         "image [H, W, C], and this task's observation is int32[2]; encoders that read it: mlp"),
+        (["--algo", "pqn", "--task-option", "observation_type=image"], "pqn's encoder (an MLP: "
+         "mlp) reads a vector [D], and this task's observation is uint8[32, 32, 3]"),
     ],
 )  # fmt: skip
 def test_bad_train_options_get_one_line_and_write_nothing(
@@ -172,6 +176,18 @@ def test_draw_options_beside_a_contexts_file_must_agree_with_it(
                             num_target=1, context_seed=0, resolution="1",
                             task_options=("max_steps=500",), contexts=saved)  # fmt: skip
     assert agreeing.context_set().to_json() == TrainCommand(contexts=saved).context_set().to_json()
+
+
+def test_a_study_whose_encoder_does_not_fit_writes_nothing(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "study"
+    err = refused(capsys, ["transfer", "--setting", "office", "--source-sizes", "1",
+                           "--algo.encoder", "mixed", "--out", str(out)])  # fmt: skip
+    assert err == ("rmgeco transfer: error: --algo.encoder mixed reads {'symbolic': a vector "
+                   "[D], 'image': a uint8 image [H, W, C]}, and this task's observation is "
+                   "int32[2]; encoders that read it: mlp")  # fmt: skip
+    assert not out.exists()  # refused before the manifest, not in the first unit
 
 
 def test_fields_that_cannot_work_together_are_refused_what_was_asked_first(

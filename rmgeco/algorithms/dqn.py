@@ -75,7 +75,7 @@ from rmgeco.algorithms.protocol import AlgorithmSpec, Featurize, NetworkSpec, Su
 from rmgeco.algorithms.q_functions import optimizer, q_values
 from rmgeco.algorithms.replay_buffer import Transition
 from rmgeco.field_checks import check_decay, check_fields
-from rmgeco.nn.networks import QNetwork, make_encoder
+from rmgeco.nn.networks import QNetwork, check_encoder_fits, make_encoder
 
 EncoderKind = Literal["mlp", "cnn", "mixed"]
 LossKind = Literal["huber", "l2"]
@@ -317,6 +317,9 @@ class DQN:
         return None
 
     def make_network(self, spec: NetworkSpec) -> nn.Module:
+        if spec.observation is not None:
+            encoder = self.config.encoder
+            check_encoder_fits(encoder, spec.observation, f"--algo.encoder {encoder}")
         return make_network(self.config, spec.num_actions)
 
     def init(

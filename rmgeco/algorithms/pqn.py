@@ -32,7 +32,7 @@ from rmgeco.algorithms.inputs import Inputs, Params
 from rmgeco.algorithms.protocol import AlgorithmSpec, Featurize, NetworkSpec, Supports
 from rmgeco.algorithms.replay_buffer import Transition
 from rmgeco.field_checks import check_decay, check_fields
-from rmgeco.nn.networks import MLPEncoder, QNetwork
+from rmgeco.nn.networks import MLPEncoder, QNetwork, check_encoder_fits
 
 
 @dataclass(frozen=True)
@@ -147,6 +147,8 @@ class PQN:
 
     def make_network(self, spec: NetworkSpec) -> nn.Module:
         config = self.config
+        if spec.observation is not None:
+            check_encoder_fits("mlp", spec.observation, "pqn's encoder (an MLP: mlp)")
         encoder = MLPEncoder(hidden=config.obs_hidden, layer_norm=config.layer_norm)
         return QNetwork(spec.num_actions, encoder, hidden=config.q_hidden,
                         layer_norm=config.layer_norm)  # fmt: skip

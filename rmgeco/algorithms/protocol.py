@@ -52,6 +52,9 @@ class NetworkSpec:
     observation_sizes: tuple[int, ...] | None
     """Per observation entry, the number of values it takes (``env.observation_sizes``), or
     None when the environment does not declare its observations discrete."""
+    observation: Any = None
+    """One step's observation as shapes and dtypes (:func:`rmgeco.core.observation_spec`),
+    for a network to check that it reads it; None where unknown."""
 
 
 Featurize = Callable[..., tuple[Inputs, Inputs]]

@@ -30,7 +30,7 @@ from rmgeco.experiments.presets import PRESETS, Study, get_preset
 from rmgeco.experiments.store import ResultsStore
 from rmgeco.experiments.study_config import ExperimentConfig, resolution_label
 from rmgeco.experiments.transfer_protocol import make_executor, run_experiment
-from rmgeco.experiments.units import context_set
+from rmgeco.experiments.units import check_units, context_set, plan
 from rmgeco.training.tensorboard import LogFormat, check_tensorboard
 
 
@@ -56,6 +56,7 @@ def run_study(
     if log == "tensorboard":
         check_tensorboard()
         check_can_write(out / "tensorboard", "the TensorBoard event files (--log tensorboard)")
+    check_units(config, plan(config))
     store = ResultsStore.open(out, study_identity(config, out),
                               seeds=list(range(config.train.num_seeds)),
                               context_sets=context_sets(config), resume=resume)  # fmt: skip

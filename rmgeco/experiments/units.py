@@ -107,6 +107,19 @@ def _eval_sets(contexts: ContextSet) -> tuple[str, ...]:
     return ("source", "target") if contexts.target else ("source",)
 
 
+def check_units(config: ExperimentConfig, units: Sequence[Unit]) -> None:
+    """Set up the first unit of each variant and phase (nothing runs or compiles): what
+    does not fit (an encoder and the task's observation, an algorithm and a modification)
+    is refused before the study writes its first file, not in its first unit."""
+    seen: set[tuple[str, str]] = set()
+    for unit in units:
+        if (unit.variant, unit.phase) not in seen:
+            seen.add((unit.variant, unit.phase))
+            contexts = unit_contexts(config, unit)
+            make_setup(config.train_config(unit.variant, unit.phase), contexts,
+                       _eval_sets(contexts))  # fmt: skip
+
+
 def study_shapes(config: ExperimentConfig, units: Sequence[Unit]) -> dict[str, Shapes]:
     """Per resolution, the largest :class:`Shapes` of its units' reward machines: every
     unit of one resolution is padded to them (exactly: results do not change), so units

@@ -89,6 +89,48 @@ def make_encoder(kind: str, hidden: Sequence[int] = (32, 32, 32)) -> nn.Module:
     raise ValueError(f"unknown encoder kind {kind!r}; allowed: cnn, mixed, mlp")
 
 
+ENCODER_READS = {
+    "mlp": "a vector [D]",
+    "cnn": "a uint8 image [H, W, C]",
+    "mixed": "{'symbolic': a vector [D], 'image': a uint8 image [H, W, C]}",
+}
+"""What each of :func:`make_encoder`'s kinds reads, per step."""
+
+
+def _fits(kind: str, observation: Any) -> bool:
+    def vector(x: Any) -> bool:
+        return not isinstance(x, dict) and len(x.shape) == 1
+
+    def image(x: Any) -> bool:
+        return not isinstance(x, dict) and len(x.shape) == 3 and x.dtype == jnp.uint8
+
+    if kind == "mixed":
+        return (isinstance(observation, dict) and set(observation) == {"symbolic", "image"}
+                and vector(observation["symbolic"]) and image(observation["image"]))  # fmt: skip
+    return (vector if kind == "mlp" else image)(observation)
+
+
+def describe_observation(observation: Any) -> str:
+    """An observation's shapes and dtypes (a pytree of arrays or ``ShapeDtypeStruct``s),
+    e.g. ``int32[6]`` or ``{'image': uint8[20, 20, 3], 'symbolic': int32[6]}``."""
+    if isinstance(observation, dict):
+        return "{" + ", ".join(f"{k!r}: {describe_observation(v)}"
+                               for k, v in sorted(observation.items())) + "}"  # fmt: skip
+    return f"{observation.dtype}[{', '.join(str(n) for n in observation.shape)}]"
+
+
+def check_encoder_fits(kind: str, observation: Any, who: str) -> None:
+    """ValueError unless encoder ``kind`` reads ``observation`` (one step's shapes and
+    dtypes, :func:`rmgeco.core.observation_spec`), naming it as ``who`` (the option that
+    chose it) and the kinds that fit: checked before a run starts, where a misfit would
+    surface as a broadcasting error inside its first step."""
+    if not _fits(kind, observation):
+        fitting = [k for k in ENCODER_READS if _fits(k, observation)]
+        raise ValueError(f"{who} reads {ENCODER_READS[kind]}, and this task's "
+                         f"observation is {describe_observation(observation)}; encoders that "
+                         f"read it: {', '.join(fitting) or 'none of ' + ', '.join(ENCODER_READS)}")  # fmt: skip
+
+
 PENULTIMATE = "penultimate"
 """Name of the Q-network's last hidden activations in its ``intermediates`` collection."""
 

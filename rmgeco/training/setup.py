@@ -26,7 +26,7 @@ from rmgeco.algorithms.inputs import Inputs
 from rmgeco.algorithms.protocol import Algorithm, NetworkSpec
 from rmgeco.core.checks import check_contexts
 from rmgeco.core.contexts import ContextSet
-from rmgeco.core.environment import Environment
+from rmgeco.core.environment import Environment, observation_spec
 from rmgeco.core.task import Task
 from rmgeco.nn.dense_edges import DenseGraph, to_dense
 from rmgeco.nn.gnn import RMEncoder
@@ -245,6 +245,7 @@ def make_setup(
         num_contexts=sum(a.num_contexts for a in arrays.values()),
         num_rm_states=num_rm_states,
         observation_sizes=getattr(task.env, "observation_sizes", None),
+        observation=observation_spec(task.env, contexts.source[0].params),
     )
     setup = Setup(
         config=config, task=task, algorithm=algorithm, network=algorithm.make_network(spec),

@@ -8,7 +8,14 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from rmgeco.nn.networks import CNNEncoder, MixedEncoder, MLPEncoder, QNetwork, make_encoder
+from rmgeco.nn.networks import (
+    CNNEncoder,
+    MixedEncoder,
+    MLPEncoder,
+    QNetwork,
+    check_encoder_fits,
+    make_encoder,
+)
 
 KEY = jax.random.key(0)
 
@@ -120,3 +127,21 @@ def test_mlp_encoder_has_no_final_relu_by_default():
     np.testing.assert_allclose(encoder.apply(params, jnp.ones(1)), [-2.0, -2.0])
     relu_encoder = MLPEncoder(hidden=(2,), activate_final=True)
     np.testing.assert_allclose(relu_encoder.apply(params, jnp.ones(1)), [0.0, 0.0])
+
+
+def test_an_encoder_is_checked_against_the_observation_it_would_read():
+    vector = jax.ShapeDtypeStruct((6,), jnp.int32)
+    image = jax.ShapeDtypeStruct((32, 32, 3), jnp.uint8)
+    mixed = {"symbolic": vector, "image": image}
+    for kind, fits in (("mlp", vector), ("cnn", image), ("mixed", mixed)):
+        check_encoder_fits(kind, fits, kind)  # each reads its own
+    with pytest.raises(ValueError, match=r"^--algo.encoder cnn reads a uint8 image \[H, W, C\], "
+                       r"and this task's observation is int32\[6\]; encoders that read it: "
+                       r"mlp$"):  # fmt: skip
+        check_encoder_fits("cnn", vector, "--algo.encoder cnn")
+    with pytest.raises(ValueError, match=r"observation is \{'image': uint8\[32, 32, 3\], "
+                       r"'symbolic': int32\[6\]\}; encoders that read it: mixed$"):  # fmt: skip
+        check_encoder_fits("mlp", mixed, "mlp")
+    with pytest.raises(ValueError, match=r"float32\[32, 32, 3\]; encoders that read it: none "
+                       "of mlp, cnn, mixed"):  # fmt: skip
+        check_encoder_fits("cnn", jax.ShapeDtypeStruct((32, 32, 3), jnp.float32), "cnn")
