@@ -7,6 +7,9 @@ task says), whether the task's objective was met (``Task.success``) and its leng
 episode ends as in training: env termination, truncation, or a terminal RM state. The GNN
 runs once per evaluation over the set's RM bank (deterministic), and random start states
 come from a key that is the same at every evaluation (common random numbers: curves move with the policy, not the starts).
+An environment that draws in its step (Multi-Taxi's ``stochastic_actions``) gets a key per
+episode and step from the same key: every episode sees its own draws (the same ones at every
+evaluation); an environment that draws nothing there gives the same results whatever key.
 """
 
 from __future__ import annotations
@@ -46,6 +49,12 @@ class EvalResult(struct.PyTreeNode):
     length: jax.Array  # int32: steps until the episode ended
 
 
+STEP_STREAM = 0x57E9
+"""An episode's step keys are ``fold_in(fold_in(start key, STEP_STREAM), t)``: a stream of
+their own, apart from the start's draws (with JAX's partitionable threefry, ``fold_in(key,
+d)`` is ``split(key)[d]``, and the start splits its key in two)."""
+
+
 class _Episode(struct.PyTreeNode):
     obs: Any
     env_state: Any
@@ -54,6 +63,7 @@ class _Episode(struct.PyTreeNode):
     label: jax.Array
     result: EvalResult
     done: jax.Array
+    key: jax.Array  # the episode's own: step t steps the env with fold_in(key, t)
 
 
 def _start(setup: Setup, contexts: ContextArrays, context: jax.Array, key: jax.Array) -> _Episode:
@@ -61,7 +71,8 @@ def _start(setup: Setup, contexts: ContextArrays, context: jax.Array, key: jax.A
     one = jax.tree.map(lambda leaf: leaf[context][None], contexts)
     obs, env_state, _, u, label = new_episode(setup, one, key)
     zero = EvalResult(jnp.float32(0), jnp.bool_(False), jnp.int32(0))
-    return _Episode(obs, env_state, context, u, label, zero, jnp.bool_(False))
+    steps = jax.random.fold_in(key, STEP_STREAM)
+    return _Episode(obs, env_state, context, u, label, zero, jnp.bool_(False), steps)
 
 
 def _greedy(setup: Setup, params: Params) -> Policy:
@@ -80,9 +91,8 @@ def _step(
                           episode.label, nodes)  # fmt: skip
     action = policy(inputs, episode.env_state, episode.context)
     params = take(contexts.params, episode.context)
-    # Deterministic actions draw no randomness in the env step, so a constant key serves.
     obs, env_state, reward, terminated, truncated, info = setup.env.step(
-        jax.random.key(0), episode.env_state, action, params
+        jax.random.fold_in(episode.key, episode.result.length), episode.env_state, action, params
     )
     label, u_next, rm_reward, _, rm_done = rm_transition(
         setup, contexts, env_state, episode.context, episode.rm_state
@@ -96,7 +106,7 @@ def _step(
             success=result.success | setup.task.success(info, rm_reward, rm_done),
             length=result.length + 1,
         ),
-        done=terminated | truncated | rm_done,
+        done=terminated | truncated | rm_done, key=episode.key,
     )  # fmt: skip
     return jax.tree.map(lambda old, new: jnp.where(episode.done, old, new), episode, stepped)
 

@@ -13,7 +13,7 @@ from rmgeco.algorithms.dqn import DEFAULT
 from rmgeco.algorithms.inputs import Params
 from rmgeco.envs.taxi.optimum import optimal_return
 from rmgeco.envs.taxi.spaces import get_context_space
-from rmgeco.training.evaluate import Evaluator
+from rmgeco.training.evaluate import Evaluator, visit_set
 from rmgeco.training.runner import eval_table
 from rmgeco.training.setup import context_arrays, make_setup
 from rmgeco.training.train_config import TrainConfig
@@ -105,3 +105,30 @@ def test_an_oracle_policy_gets_the_exact_optimal_return_of_every_context():
     }
     assert {(r["set"], r["context"]) for r in rows} == {("source", 0), ("source", 1), ("target", 0)}
     assert evaluator.traces == 1
+
+
+def test_an_env_that_draws_in_its_step_draws_anew_per_episode_and_step():
+    # Greedy 'east' on a map where east goes south half the time, from one start: each
+    # episode sees its own draws (with one key for every step, as before, every episode of
+    # a context drove the same path), and the same ones at every evaluation.
+    noise = {"east": {"east": 0.5, "south": 0.5}}
+    contexts = get_context_space("obstacles").sample("gn", 1, 0, seed=3, resolution=1,
+                                                     stochastic_actions=noise)  # fmt: skip
+    setup = make_setup(CONFIG, contexts)[0]
+    params = contexts.params("source").replace(
+        taxi_start=jnp.asarray([[[0, 0]]], jnp.int32))  # fmt: skip
+    arrays = context_arrays(CONFIG, {"source": (contexts.machines("source"), params)})["source"]
+    east = setup.env.action_names().index("east")
+    q = jax.tree.map(lambda leaf: leaf[0], _params()).q  # one seed's parameters
+    head = q["params"]["Dense_2"]
+    head = {"kernel": jnp.zeros_like(head["kernel"]),
+            "bias": jax.nn.one_hot(east, head["bias"].shape[-1])}  # fmt: skip
+    one = Params(q={"params": {**q["params"], "Dense_2": head}})
+    visit = jax.jit(lambda key: visit_set(setup, arrays, one, key, 8, 12))
+    cells = np.asarray(visit(jax.random.key(5)).inputs.obs)[:, 0, :, :2]  # [T, E, (row, col)]
+    paths = {tuple(map(tuple, cells[:, e])) for e in range(8)}
+    assert len(paths) > 4, paths  # 8 episodes, all but surely distinct
+    assert np.any(cells[1:, :, 0] > cells[:-1, :, 0])  # some steps went south,
+    assert np.any(cells[1:, :, 1] > cells[:-1, :, 1])  # some east
+    np.testing.assert_array_equal(np.asarray(visit(jax.random.key(5)).inputs.obs)[:, 0, :, :2],
+                                  cells)  # fmt: skip
