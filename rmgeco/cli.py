@@ -45,13 +45,17 @@ def _play(args: list[str]) -> int:
     return 0
 
 
-def _subcommand(command: str, args: list[str], choices: tuple[str, ...], usage: str) -> int | None:
-    """None when ``args`` start with one of ``choices``; else the exit status, after the usage
-    (on stdout for ``--help``) or an error naming what was given and what is allowed."""
+def _subcommand(command: str, args: list[str], choices: dict[str, str], usage: str) -> int | None:
+    """None when ``args`` start with one of ``choices`` (name: what it does); else the exit
+    status, after the usage and each subcommand's line (on stdout, for ``--help``) or an
+    error naming what was given and what is allowed."""
     if args and args[0] in choices:
         return None
     if args and args[0] in {"-h", "--help"}:
-        print(usage)
+        lines = [f"  {name:<8} {text}" for name, text in choices.items()]
+        first = next(iter(choices))
+        print(f"{usage}\n\nsubcommands:\n" + "\n".join(lines)
+              + f"\n\n`rmgeco {command} {first} --help` lists a subcommand's options.")  # fmt: skip
         return 0
     problem = (f"unknown subcommand {args[0]!r}; allowed: {', '.join(choices)}" if args
                else f"a subcommand is needed: {', '.join(choices)}")  # fmt: skip
@@ -59,9 +63,19 @@ def _subcommand(command: str, args: list[str], choices: tuple[str, ...], usage: 
     return 2
 
 
+BENCH = {
+    "env": "environment steps per second: the batched JAX env, one env, the Gymnasium adapter",
+    "train": "training steps per second: plain, AS+RS, AS+RS+GECO with DQN and PQN, and the "
+    "SB3 baseline",
+}
+RM = {"show": "print a task's reward machine (edges, formulas, rewards, shaped rewards, "
+              "potentials, the optimum) and draw it"}  # fmt: skip
+CONTEXTS = {"sample": "draw source and target contexts of a task and save them as JSON"}
+
+
 def _bench(args: list[str]) -> int:
-    usage = "usage: rmgeco bench {env,train} [--json] [options]; `rmgeco bench env --help`"
-    if (status := _subcommand("bench", args, ("env", "train"), usage)) is not None:
+    usage = "usage: rmgeco bench {env,train} [--json] [options]"
+    if (status := _subcommand("bench", args, BENCH, usage)) is not None:
         return status
     # Split the work over one XLA host device per core; the flag must precede JAX's start.
     os.environ.setdefault("XLA_FLAGS", f"--xla_force_host_platform_device_count={os.cpu_count()}")
@@ -149,8 +163,8 @@ def _latent(args: list[str]) -> int:
 
 
 def _rm(args: list[str]) -> int:
-    usage = "usage: rmgeco rm show [options]; `rmgeco rm show --help`"
-    if (status := _subcommand("rm", args, ("show",), usage)) is not None:
+    usage = "usage: rmgeco rm show [options]"
+    if (status := _subcommand("rm", args, RM, usage)) is not None:
         return status
     from rmgeco.commands.rm_show import RMShowConfig, show
     from rmgeco.core.registry import listing
@@ -166,8 +180,8 @@ def _rm(args: list[str]) -> int:
 
 
 def _contexts(args: list[str]) -> int:
-    usage = "usage: rmgeco contexts sample [options]; `rmgeco contexts sample --help`"
-    if (status := _subcommand("contexts", args, ("sample",), usage)) is not None:
+    usage = "usage: rmgeco contexts sample [options]"
+    if (status := _subcommand("contexts", args, CONTEXTS, usage)) is not None:
         return status
     from rmgeco.commands.contexts_sample import ContextsSampleConfig, sample
     from rmgeco.core.registry import listing
@@ -183,10 +197,14 @@ def _contexts(args: list[str]) -> int:
 
 
 def _demo(args: list[str]) -> int:
-    from rmgeco.commands.demo import scripted_episode
+    from rmgeco.commands.demo import DemoConfig, scripted_episode
 
-    seed = int(args[0]) if args else 0
-    scripted_episode(seed)
+    config = tyro.cli(
+        DemoConfig, args=args, prog="rmgeco demo",
+        description="A scripted Pickup-and-Drop-off episode on the paper's 4x4 map (shortest "
+        "paths to the passenger and on to its destination), each step printed, then its return.",
+    )  # fmt: skip
+    scripted_episode(config.seed)
     return 0
 
 

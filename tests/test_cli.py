@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import signal
 import subprocess
 import sys
@@ -144,3 +145,45 @@ def test_a_closed_pipe_ends_quietly_with_sigpipes_status():
     process.stdout.close()  # type: ignore[union-attr]
     stderr = process.stderr.read()  # type: ignore[union-attr]
     assert process.wait(timeout=120) == 128 + signal.SIGPIPE and stderr == b""
+
+
+def quoted_commands() -> list[list[str]]:
+    """Every command (with its subcommand or preset) that the README and the docs quote."""
+    from rmgeco.cli import BENCH, COMMANDS, CONTEXTS, RM
+    from rmgeco.experiments.presets import PRESETS
+
+    second = {"bench": BENCH, "rm": RM, "contexts": CONTEXTS, "reproduce": PRESETS}
+    pages = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+    found = set()
+    for page in pages:
+        for command, word in re.findall(r"rmgeco ([a-z]+)(?: ([a-z0-9-]+))?", page.read_text()):
+            if command in COMMANDS:
+                found.add((command, word) if word in second.get(command, ()) else (command,))
+    return sorted(list(words) for words in found)
+
+
+def test_every_command_the_docs_quote_answers_help_with_a_description(capsys):
+    commands = quoted_commands()
+    assert ["reproduce", "fig3"] in commands and ["rm", "show"] in commands and ["demo"] in commands
+    for words in commands:
+        try:
+            status = main([*words, "--help"])
+        except SystemExit as exit_:  # tyro's --help
+            status = exit_.code
+        out = capsys.readouterr().out
+        assert status == 0, words
+        assert out.startswith(f"usage: rmgeco {words[0]}"), (words, out[:200])
+        described = [line for line in out.splitlines()[1:] if line.strip()]
+        assert len(described) >= 2, (words, out)  # more than the usage line
+
+
+def test_reproduce_help_says_what_every_preset_runs_and_how_long(capsys):
+    from rmgeco.experiments.presets import ABOUT, PRESETS
+
+    assert set(ABOUT) == set(PRESETS)  # a new preset needs its line
+    assert main(["reproduce", "--help"]) == 0
+    out = capsys.readouterr().out
+    assert "  fig3           42 runs x 15 seeds; the paper's Fig. 3" in out
+    assert "  office-crm     4 runs x 60 seeds; " in out and "(0.5 min)" in out
+    assert main(["reproduce"]) == 2  # no preset: an error, and the list
+    assert capsys.readouterr().err.startswith("rmgeco reproduce: error: a preset is needed: fig3")

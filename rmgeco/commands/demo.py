@@ -4,14 +4,24 @@ on the paper's 4x4 map, printed frame by frame with its return."""
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import jax
+import tyro
 
 from rmgeco.envs.taxi import make_env
 from rmgeco.envs.taxi.navigation import move_table, shortest_path
 
 DEMO_OPTIONS: dict[str, Any] = {"domain_map": "SMALL_4X4_RMGECO", "max_steps": 100}
+
+
+@dataclass(frozen=True)
+class DemoConfig:
+    """``rmgeco demo [SEED]``."""
+
+    seed: tyro.conf.Positional[int] = 0
+    """Seed of the episode's start (taxi, passenger and destination cells)."""
 
 
 def scripted_episode(seed: int = 0, show: Callable[[str], None] = print) -> float:

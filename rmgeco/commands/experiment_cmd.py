@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -26,7 +27,7 @@ from rmgeco.experiments.executor_options import ExecutorOptions
 from rmgeco.experiments.executors import Executor
 from rmgeco.experiments.learning import LearningStudy, run_learning_study
 from rmgeco.experiments.legacy import study_identity
-from rmgeco.experiments.presets import PRESETS, Study, get_preset
+from rmgeco.experiments.presets import PRESETS, Study, get_preset, preset_listing
 from rmgeco.experiments.store import ResultsStore
 from rmgeco.experiments.study_config import ExperimentConfig, resolution_label
 from rmgeco.experiments.transfer_protocol import make_executor, run_experiment
@@ -126,10 +127,17 @@ def _run(command: StudyCommand, default_out: Path) -> int:
 
 def reproduce(args: list[str]) -> int:
     """``rmgeco reproduce PRESET [--quick] [--out runs/PRESET] [--resume] [--FIELD VALUE]``."""
+    usage = "usage: rmgeco reproduce PRESET [--quick] [--out DIR] [--resume] [--FIELD VALUE ...]"
+    if args and args[0] in ("-h", "--help"):
+        print(f"{usage}\n\nRun a preset study end to end into --out (default runs/PRESET), "
+              "then `rmgeco plot` it; --quick runs a version of it in minutes, --resume goes "
+              "on where it stopped. `rmgeco reproduce PRESET --help` lists its fields, any of "
+              "which can be set.\n\npresets (wall time in full on a 2-core CPU, measured "
+              f"2026-12-17, docs/experiments.md):\n{preset_listing()}")  # fmt: skip
+        return 0
     if not args or args[0].startswith("-"):
-        names = ", ".join(PRESETS)
-        print(f"usage: rmgeco reproduce PRESET [--quick] [--out DIR] [--resume] [fields]\n"
-              f"presets: {names}; `rmgeco reproduce fig3 --help` lists the fields")  # fmt: skip
+        print(f"rmgeco reproduce: error: a preset is needed: {', '.join(PRESETS)}\n{usage}; "
+              "`rmgeco reproduce --help` says what each runs", file=sys.stderr)  # fmt: skip
         return 2
     name, rest = args[0], args[1:]
     quick = bool(selector(rest, "--quick", takes_value=False))

@@ -122,6 +122,44 @@ PRESETS: dict[str, Study] = {
 }
 """The presets by name (see ``docs/experiments.md`` for what each reproduces)."""
 
+ABOUT: dict[str, tuple[str, str]] = {
+    "fig3": ("the paper's Fig. 3: GN 4x4 obstacles, AS+RS vs AS+RS+GECO, 3 resolutions x 1/5/10 "
+             "sources", "25 min"),
+    "fig5": ("Fig. 5: fig3 with 2, 3 and 20 sources", "18 min"),
+    "fig6": ("Fig. 6: changing entities, plain vs GECO, 3 resolutions x 1/2/5/10 sources",
+             "25 min"),
+    "fig7": ("Fig. 7: fig3 on fixed entities (only the machine says where the passenger is)",
+             "27 min"),
+    "fig8": ("Fig. 8: the current-state vs the mean readout of GECO", "37 min, with other work"),
+    "fig7-ablation": ("why fig7 shows no GECO effect: one change of GECO per variant, 10 "
+                      "sources", "42 min, with other work"),
+    "settings-ap": ("beyond the paper: Apple Picking, AS+RS vs AS+RS+GECO, 5 sources", "3 min"),
+    "settings-pd": ("beyond the paper: Pickup and Drop-off, AS+RS vs AS+RS+GECO, 5 sources",
+                    "3 min"),
+    "settings-pdfc": ("beyond the paper: Pickup and Drop-off with fuel, 5 sources", "3 min"),
+    "office-tasks": ("Office: a held-out task of t1-t4 as the target, DQN", "11 min"),
+    "office-objects": ("Office: t3 with its objects' cells drawn per context, DQN",
+                       "not timed in full; 21 min with 5 seeds"),
+    "smoke": ("seconds per run, for the tests: 2 seeds, 1,000 steps", "2.4 min, compiling"),
+    "office-crm": ("the reward-machine literature's Office protocol: Q-learning plain / RS / CRM "
+                   "/ CRM+RS, 60 seeds, no transfer", "0.5 min"),
+}  # fmt: skip
+"""Per preset, what it runs and its wall time in full on the project's 2-core CPU
+(measured 2026-12-17 or before, a cold compile cache; ``docs/experiments.md``, where the
+measurements are)."""
+
+
+def preset_listing() -> str:
+    """One line per preset: its name, runs and seeds, what it runs, and its wall time."""
+    from rmgeco.experiments.units import plan  # the units import the presets' modules
+
+    lines = []
+    for name, config in PRESETS.items():
+        what, wall = ABOUT[name]
+        runs = len(config.variants) if isinstance(config, LearningStudy) else len(plan(config))
+        lines.append(f"  {name:<15}{runs} runs x {config.train.num_seeds} seeds; {what} ({wall})")
+    return "\n".join(lines)
+
 
 def quick(config: Study) -> Study:
     """A minutes-long version of ``config`` (see the module docstring)."""
