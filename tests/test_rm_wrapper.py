@@ -145,6 +145,26 @@ def test_machines_are_chosen_in_turn_uniformly_or_by_option() -> None:
     assert env.graph().node_features.shape[0] == 2  # the episode's machine: b_only
 
 
+def test_a_uniform_choice_leaves_the_wrapped_envs_random_stream_alone() -> None:
+    # FrozenLake draws its slips from its np_random: the wrapper's draws must not shift them.
+    def slips(env: gym.Env[Any, Any]) -> list[int]:
+        env.reset(seed=7)
+        return [int(env.unwrapped.np_random.integers(1000)) for _ in range(5)]
+
+    machines = [RewardMachine.build([(0, 1, "g", 1.0)], terminals=[1], no_match="self_loop")] * 3
+    bare = gym.make("FrozenLake-v1", is_slippery=True)
+    wrapped = RewardMachineWrapper(gym.make("FrozenLake-v1", is_slippery=True),
+                                   lambda obs, info: {"g"} if obs == 15 else set(), machines,
+                                   choice="uniform")  # fmt: skip
+    assert slips(wrapped) == slips(bare)
+    chosen = [wrapped.reset(seed=s)[1]["rm_id"] for s in range(12)]
+    assert chosen == [wrapped.reset(seed=s)[1]["rm_id"] for s in range(12)] and set(chosen) == {
+        0,
+        1,
+        2,
+    }
+
+
 def test_labeller_forms() -> None:
     by_env = RewardMachineWrapper(Corridor(), lambda env: {"a"} if env.unwrapped.cell == 0
                                   else set(), a_then_b())  # fmt: skip

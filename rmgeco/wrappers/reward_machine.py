@@ -20,6 +20,9 @@ Choice = Literal["round-robin", "uniform"]
 RewardMode = Literal["rm", "env+rm"]
 UnknownLabels = Literal["error", "ignore"]
 CHOICES: tuple[str, ...] = ("round-robin", "uniform")
+CHOICE_STREAM = 0x524D
+"""``choice="uniform"`` draws from ``np.random.default_rng([seed, CHOICE_STREAM])`` after a
+``reset(seed=seed)`` (unseeded: from fresh entropy)."""
 REWARD_MODES: tuple[str, ...] = ("rm", "env+rm")
 UNKNOWN_LABELS: tuple[str, ...] = ("error", "ignore")
 # A one-parameter labeller is called with the env; these names say its author meant the
@@ -47,7 +50,8 @@ class RewardMachineWrapper(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordCons
     state, and the episode's machine moves on them (it ignores propositions outside its
     alphabet that another machine knows; see **Checks**). A machine is chosen per episode:
     in turn (``choice="round-robin"``, from ``first_machine``; a seeded reset restarts the
-    turn), uniformly with the reset's seed (``"uniform"``), or by
+    turn), uniformly with the reset's seed (``"uniform"``, from a generator of the wrapper's
+    own: the env's ``np_random`` draws what it would without the wrapper), or by
     ``env.reset(options={"rm_id": k})``. The episode starts in ``rm.start_state(label of the
     first observation)`` (the initial state for machines without state formulas).
 
@@ -155,6 +159,9 @@ class RewardMachineWrapper(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordCons
             if flatten else self.dict_space
         )  # fmt: skip
         self._first_machine = self._next_machine = first_machine
+        # choice="uniform" draws from a generator of its own: the wrapped env's np_random
+        # (what self.np_random would give) keeps the stream it has without the wrapper.
+        self._choice_rng = np.random.default_rng()
         self.rm_id = first_machine
         self.rm_state: int | None = None
         self._env_obs: Any = None
@@ -181,7 +188,9 @@ class RewardMachineWrapper(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordCons
                 raise ValueError(f"options rm_id={chosen!r}; allowed: 0..{len(self.machines) - 1}")
             self.rm_id = int(chosen)
         elif self.choice == "uniform":
-            self.rm_id = int(self.np_random.integers(len(self.machines)))
+            if seed is not None:  # [seed, stream]: apart from the env's own seed(seed)
+                self._choice_rng = np.random.default_rng([seed, CHOICE_STREAM])
+            self.rm_id = int(self._choice_rng.integers(len(self.machines)))
         else:
             if seed is not None:  # a seeded reset restarts the turn: same seed, same episode
                 self._next_machine = self._first_machine
