@@ -109,9 +109,17 @@ def _bench(args: list[str]) -> int:
     else:
         for name in ("batched_steps_per_s", "single_steps_per_s", "gymnasium_steps_per_s"):
             print(f"{name:<24} {env_result[name]:>14,}")
-        reference = env_result["original_reference_steps_per_s"]
-        if reference is not None:
-            print(f"(original environment: about {reference:,} steps/s)")
+        print(
+            f"same run: batched {env_result['batched_over_single']:,}x one env, one env "
+            f"{env_result['single_over_gymnasium']:,}x the Gymnasium adapter's Python loop"
+        )
+        quoted = env_result["original_quoted"]
+        if quoted is not None:
+            print(
+                f"quoted, not measured in this run: {quoted['what']}, "
+                f"{quoted['steps_per_s_low']:,}-{quoted['steps_per_s_high']:,} steps/s on "
+                f"{quoted['where']}"
+            )
     return 0
 
 

@@ -134,6 +134,13 @@ def test_bench_env_prints_one_json_object(capsys):
     for name in ("batched_steps_per_s", "single_steps_per_s", "gymnasium_steps_per_s"):
         assert isinstance(result[name], int) and result[name] > 0
     assert result["config"]["batch_size"] == 8
+    # Same-run ratios from this run's figures; the original's figure is a quote, marked so.
+    assert result["batched_over_single"] == round(
+        result["batched_steps_per_s"] / result["single_steps_per_s"], 1)  # fmt: skip
+    assert result["original_quoted"]["measured_in_this_run"] is False
+    assert main(["bench", "env", *sizes]) == 0
+    text = capsys.readouterr().out
+    assert "same run: batched " in text and "quoted, not measured in this run: the original" in text
 
 
 def test_a_closed_pipe_ends_quietly_with_sigpipes_status():

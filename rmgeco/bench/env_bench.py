@@ -24,9 +24,16 @@ GRID_NAVIGATION: dict[str, Any] = {
     "max_steps": 100,
 }
 OFFICE: dict[str, Any] = {"max_steps": 1000}
-ORIGINAL_STEPS_PER_S = 25_000
-"""The original Multi-Taxi environment (one env, Python), as measured on this machine before
-rmgeco (no such measurement exists for Office)."""
+ORIGINAL_QUOTED: dict[str, Any] = {
+    "steps_per_s_low": 3_300,
+    "steps_per_s_high": 24_600,
+    "what": "the original Multi-Taxi 0.5.0 environment, one env stepped in a Python loop",
+    "where": "this project's 2-core development CPU, on two days before rmgeco (its speed "
+    "moves several-fold between days)",
+    "measured_in_this_run": False,
+}
+"""A quoted figure, not a measurement of this run (none exists for Office): a ratio to it
+compares two days, and can be several-fold off."""
 GYMNASIUM_IDS = {"taxi": "rmgeco/MultiTaxi-v0", "office": "rmgeco/Office-v0"}
 BenchedEnv = MultiTaxi | Office
 
@@ -159,19 +166,25 @@ def gymnasium_steps_per_s(config: EnvBenchConfig) -> float:
 
 
 def run_env_bench(config: EnvBenchConfig) -> dict[str, Any]:
-    """Every measurement, as one JSON-ready dict (``original_reference_steps_per_s`` is None
-    for Office)."""
+    """Every measurement of this run, their same-run ratios, and (Multi-Taxi) the original's
+    quoted figure, marked as not measured here (:data:`ORIGINAL_QUOTED`; None for Office),
+    as one JSON-ready dict."""
     env: BenchedEnv
     params: Any
     if config.env == "taxi":
         env, params = make_env(**GRID_NAVIGATION)
     else:
         env, params = make_office(**OFFICE)
+    batched = round(batched_steps_per_s(env, params, config))
+    single = round(single_steps_per_s(env, params, config))
+    gymnasium = round(gymnasium_steps_per_s(config))
     return {
-        "batched_steps_per_s": round(batched_steps_per_s(env, params, config)),
-        "single_steps_per_s": round(single_steps_per_s(env, params, config)),
-        "gymnasium_steps_per_s": round(gymnasium_steps_per_s(config)),
-        "original_reference_steps_per_s": ORIGINAL_STEPS_PER_S if config.env == "taxi" else None,
+        "batched_steps_per_s": batched,
+        "single_steps_per_s": single,
+        "gymnasium_steps_per_s": gymnasium,
+        "batched_over_single": round(batched / single, 1),
+        "single_over_gymnasium": round(single / gymnasium, 1),
+        "original_quoted": ORIGINAL_QUOTED if config.env == "taxi" else None,
         "devices": jax.local_device_count(),
         "backend": jax.default_backend(),
         "jax_version": jax.__version__,

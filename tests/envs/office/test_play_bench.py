@@ -81,4 +81,4 @@ def test_bench_env_office_prints_one_json_object(capsys):
     for name in ("batched_steps_per_s", "single_steps_per_s", "gymnasium_steps_per_s"):
         assert isinstance(result[name], int) and result[name] > 0
     assert result["config"]["env"] == "office" and result["options"] == {"max_steps": 1000}
-    assert result["original_reference_steps_per_s"] is None
+    assert result["original_quoted"] is None
