@@ -1,6 +1,6 @@
-"""The cheapest study that still transfers, shared by the tests that kill and resume studies:
-the smoke preset with plain DQN only (fastest to compile) and two source sizes, so two
-transfers wait on their sources."""
+"""The cheapest study that still transfers with GECO, shared by the tests that kill and resume
+studies: the smoke preset with AS+RS+GECO only, one GNN layer (the least to compile that
+still embeds the machines), and two source sizes, so two transfers wait on their sources."""
 
 from __future__ import annotations
 
@@ -8,6 +8,8 @@ import dataclasses
 
 from rmgeco.experiments.presets import PRESETS
 
-TINY = dataclasses.replace(PRESETS["smoke"], variants=("plain",), source_sizes=(1, 2))
-TINY_FLAGS = ["--variants", "plain", "--source-sizes", "1", "2"]
+_SMOKE = PRESETS["smoke"]
+TINY = dataclasses.replace(_SMOKE, variants=("AS+RS+GECO",), source_sizes=(1, 2),
+                           train=dataclasses.replace(_SMOKE.train, gnn_depth=1))  # fmt: skip
+TINY_FLAGS = ["--variants", "AS+RS+GECO", "--source-sizes", "1", "2", "--gnn-depth", "1"]
 """``rmgeco reproduce smoke`` flags that give :data:`TINY`."""
