@@ -8,8 +8,9 @@ The task is the one of the issue and of the paper's Fig. 3: Grid Navigation on t
 as the jitted training chunks alone (acting, RM, replay and learning included, no
 evaluation): compile seconds are the first chunk's lowering and compilation, steps/s the
 steady chunks after it. ``benchmarks/sb3_baseline.py`` (the ``sb3-pyg`` extra) runs the same task
-with Stable-Baselines3's DQN and a PyG GAT feature extractor in a subprocess, and the ratio is
-taken in the same run.
+with Stable-Baselines3's DQN and a PyG GAT feature extractor, as one process per core that
+rmgeco trains on (its host devices), side by side with other seeds, and the ratio is taken in
+the same run on that equal hardware (and per core: every row has ``steps_per_s_per_core``).
 
 Each variant also gets its arithmetic roof (:mod:`rmgeco.bench.roofline`): XLA's count of
 its floating-point operations per env step, the GFLOP/s that its speed means, and the steps/s
@@ -121,20 +122,31 @@ def time_variant(config: TrainBenchConfig, name: str, algo: str = "dqn") -> dict
     return result
 
 
-def sb3_baseline(config: TrainBenchConfig) -> dict[str, Any]:
-    """The SB3 + PyG run's result, or why there is none."""
+def sb3_baseline(config: TrainBenchConfig, processes: int) -> dict[str, Any]:
+    """The SB3 + PyG baseline on the hardware rmgeco used: ``processes`` runs at once (one
+    per host device, i.e. per core rmgeco trains on), seeds ``seed``, ``seed + 1``, ...; or
+    why there is none. ``steps_per_s`` is their sum (they run side by side, each timing its
+    own training), ``steps_per_s_per_core`` its share of one."""
     if config.sb3_steps == 0:
         return {"skipped": "sb3_steps=0"}
     if not SB3_SCRIPT.exists():
         return {"skipped": f"{SB3_SCRIPT} not found (it ships with the repository)"}
-    command = [sys.executable, str(SB3_SCRIPT), "--steps", str(config.sb3_steps), "--json",
-               "--threads", str(config.sb3_threads), "--seed", str(config.seed)]  # fmt: skip
-    done = subprocess.run(command, capture_output=True, text=True, check=False)
-    if done.returncode:
-        last = (done.stderr.strip().splitlines() or ["no output"])[-1]
-        return {"skipped": f"the SB3 baseline failed: {last}"}
-    result: dict[str, Any] = json.loads(done.stdout[done.stdout.find("{") :])
-    return result
+    runs = [subprocess.Popen([sys.executable, str(SB3_SCRIPT), "--steps", str(config.sb3_steps),
+                              "--json", "--threads", str(config.sb3_threads), "--seed",
+                              str(config.seed + k)], stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True)
+            for k in range(processes)]  # fmt: skip
+    results = []
+    for run in runs:
+        out, err = run.communicate()
+        if run.returncode:
+            last = (err.strip().splitlines() or ["no output"])[-1]
+            return {"skipped": f"the SB3 baseline failed: {last}"}
+        results.append(json.loads(out[out.find("{") :]))
+    total = sum(r["steps_per_s"] for r in results)
+    return {**results[0], "processes": processes, "steps_per_s": total,
+            "steps_per_s_per_core": total / processes,
+            "steps_per_s_per_process": [r["steps_per_s"] for r in results]}  # fmt: skip
 
 
 def run_train_bench(config: TrainBenchConfig) -> dict[str, Any]:
@@ -147,8 +159,11 @@ def run_train_bench(config: TrainBenchConfig) -> dict[str, Any]:
     if peak is not None:
         for result in (r for rows in timed.values() for r in rows.values()):
             result["roof_steps_per_s"] = peak * 1e9 / result["flops_per_step"]
-    sb3 = sb3_baseline(config)
-    if "steps_per_s" in sb3:
+    cores = jax.local_device_count()  # rmgeco's seeds run over one host device per core
+    sb3 = sb3_baseline(config, cores)
+    for result in (r for rows in timed.values() for r in rows.values()):
+        result["steps_per_s_per_core"] = result["steps_per_s"] / cores
+    if "steps_per_s" in sb3:  # equal hardware: SB3 on as many cores, one process each
         for result in timed.get("dqn", {}).values():
             result["ratio_to_sb3"] = result["steps_per_s"] / sb3["steps_per_s"]
     for name, result in timed.get("pqn", {}).items():
@@ -191,7 +206,10 @@ def format_table(result: dict[str, Any]) -> str:
                      f"{result['matmul_peak_gflops']:,.0f} GFLOP/s")  # fmt: skip
     sb3 = result["sb3"]
     if "steps_per_s" in sb3:
-        lines.append(f"SB3 + PyG GAT (AS+RS+GECO): {sb3['steps_per_s']:,.0f} steps/s")
+        lines.append(f"SB3 + PyG GAT (AS+RS+GECO): {sb3['steps_per_s']:,.0f} steps/s from "
+                     f"{sb3['processes']} processes side by side, one per core rmgeco used "
+                     f"({sb3['steps_per_s_per_core']:,.0f} per core); x SB3 is on equal "
+                     "hardware")  # fmt: skip
     else:
         lines.append(f"SB3 baseline: {sb3['skipped']}")
     return "\n".join(lines)
