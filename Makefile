@@ -1,5 +1,7 @@
 # rmgeco: every target sets up what it needs (a .venv with pinned installs).
 # constraints.txt pins every transitive version; pyproject.toml holds the supported ranges.
+# --no-compile: Python compiles a module when it is first imported, not every module of every
+# dependency at install (the install took 75 s with, 33 s without, here on 2026-12-24).
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
@@ -13,7 +15,7 @@ install: $(STAMP)
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -c constraints.txt -e ".[dev]"
+	$(BIN)/pip install --quiet --no-compile -c constraints.txt -e ".[dev]"
 	touch $(STAMP)
 
 # The paper's Fig. 3 in its quick form (minutes), then its plots.
