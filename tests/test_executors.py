@@ -146,7 +146,7 @@ def test_a_ray_study_with_a_worker_and_then_its_driver_killed_resumes_to_the_loc
     # Ray ends the tasks of a driver that died.
     seed = random.randrange(2**32)
     draw = random.Random(seed)
-    kill_after, delay = draw.randint(1, len(plan(TINY)) - 2), draw.uniform(0.0, 0.5)
+    kill_after, delay = draw.randint(1, len(plan(TINY)) - 1), draw.uniform(0.0, 0.5)
     moment = f"seed {seed}: the driver killed {delay:.2f} s after its unit {kill_after}"
     address = local_cluster.get_runtime_context().gcs_address
     env = {**os.environ, "XLA_FLAGS": XLA_FLAGS}
