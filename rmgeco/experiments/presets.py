@@ -20,6 +20,7 @@ from typing import Any
 from rmgeco.algorithms.dqn import OFFICE
 from rmgeco.experiments.learning import LearningStudy
 from rmgeco.experiments.study_config import ExperimentConfig
+from rmgeco.experiments.units import plan
 from rmgeco.training.train_config import TrainConfig
 
 Study = ExperimentConfig | LearningStudy
@@ -151,8 +152,6 @@ measurements are)."""
 
 def preset_listing() -> str:
     """One line per preset: its name, runs and seeds, what it runs, and its wall time."""
-    from rmgeco.experiments.units import plan  # the units import the presets' modules
-
     lines = []
     for name, config in PRESETS.items():
         what, wall = ABOUT[name]
