@@ -86,7 +86,7 @@ def make_encoder(kind: str, hidden: Sequence[int] = (32, 32, 32)) -> nn.Module:
         return CNNEncoder(features=features)
     if kind == "mixed":
         return MixedEncoder(MLPEncoder(hidden=tuple(hidden)), CNNEncoder(features=features))
-    raise ValueError(f"unknown encoder kind {kind!r}; allowed: cnn, mixed, mlp")
+    raise ValueError(f"unknown encoder kind {kind!r}; allowed: {', '.join(sorted(ENCODER_READS))}")
 
 
 ENCODER_READS = {
