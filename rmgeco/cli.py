@@ -8,6 +8,8 @@ import os
 import signal
 import sys
 from collections.abc import Callable
+from pathlib import Path
+from typing import Any
 
 import tyro
 
@@ -73,53 +75,57 @@ RM = {"show": "print a task's reward machine (edges, formulas, rewards, shaped r
 CONTEXTS = {"sample": "draw source and target contexts of a task and save them as JSON"}
 
 
+def _record_flag(args: list[str]) -> tuple[list[str], Path | None]:
+    """``args`` without ``--record PAGE``, and the page (None without the flag)."""
+    if "--record" not in args:
+        return args, None
+    at = args.index("--record")
+    if at + 1 >= len(args) or args[at + 1].startswith("-"):
+        raise ValueError("--record needs the page to write, e.g. --record docs/benchmarks.md")
+    return args[:at] + args[at + 2 :], Path(args[at + 1])
+
+
 def _bench(args: list[str]) -> int:
-    usage = "usage: rmgeco bench {env,train} [--json] [options]"
+    usage = "usage: rmgeco bench {env,train} [--json] [--record PAGE] [options]"
     if (status := _subcommand("bench", args, BENCH, usage)) is not None:
         return status
     # Split the work over one XLA host device per core; the flag must precede JAX's start.
     os.environ.setdefault("XLA_FLAGS", f"--xla_force_host_platform_device_count={os.cpu_count()}")
+    from rmgeco.bench.record import check_page, make_record, write_section
+    from rmgeco.bench.sections import SECTIONS
+
     as_json = "--json" in args
-    rest = [a for a in args[1:] if a != "--json"]
+    rest, page = _record_flag([a for a in args[1:] if a != "--json"])
+    if page is not None:
+        check_page(page)
+    result: dict[str, Any]
     if args[0] == "train":
-        from rmgeco.bench.train_bench import TrainBenchConfig, format_table, run_train_bench
+        from rmgeco.bench.train_bench import TrainBenchConfig, run_train_bench
 
         train_config = tyro.cli(
             TrainBenchConfig, args=rest, prog="rmgeco bench train",
             description="Training throughput of plain, AS+RS and AS+RS+GECO with DQN (paper "
             "hyperparameters) and PQN (its defaults), GN 4x4, 10 obstacles contexts, 15 seeds, "
-            "and the SB3 baseline; "
-            "--json prints one JSON object.",
+            "and the SB3 baseline; --json prints one JSON object, --record PAGE also writes "
+            "the table as the page's train section (docs/benchmarks.md).",
         )  # fmt: skip
-        result = run_train_bench(train_config)
-        print(json.dumps(result) if as_json else format_table(result))
-        return 0
-    from rmgeco.bench.env_bench import EnvBenchConfig, check_sizes, run_env_bench
-
-    config = tyro.cli(
-        EnvBenchConfig,
-        args=rest,
-        prog="rmgeco bench env",
-        description="Environment throughput; --json prints one JSON object.",
-    )
-    check_sizes(config)
-    env_result = run_env_bench(config)
-    if as_json:
-        print(json.dumps(env_result))
+        result, name = run_train_bench(train_config), "train"
     else:
-        for name in ("batched_steps_per_s", "single_steps_per_s", "gymnasium_steps_per_s"):
-            print(f"{name:<24} {env_result[name]:>14,}")
-        print(
-            f"same run: batched {env_result['batched_over_single']:,}x one env, one env "
-            f"{env_result['single_over_gymnasium']:,}x the Gymnasium adapter's Python loop"
-        )
-        quoted = env_result["original_quoted"]
-        if quoted is not None:
-            print(
-                f"quoted, not measured in this run: {quoted['what']}, "
-                f"{quoted['steps_per_s_low']:,}-{quoted['steps_per_s_high']:,} steps/s on "
-                f"{quoted['where']}"
-            )
+        from rmgeco.bench.env_bench import EnvBenchConfig, check_sizes, run_env_bench
+
+        config = tyro.cli(
+            EnvBenchConfig, args=rest, prog="rmgeco bench env",
+            description="Environment throughput; --json prints one JSON object, --record PAGE "
+            "also writes the table as the page's env-taxi or env-office section "
+            "(docs/benchmarks.md).",
+        )  # fmt: skip
+        check_sizes(config)
+        result, name = run_env_bench(config), f"env-{config.env}"
+    title, table = SECTIONS[name]
+    print(json.dumps(result) if as_json else table(result))
+    if page is not None:
+        write_section(page, make_record(name, title, ["bench", *args], result), table)
+        print(f"recorded: the {name} section of {page}", file=sys.stderr)
     return 0
 
 

@@ -140,7 +140,8 @@ def test_bench_env_prints_one_json_object(capsys):
     assert result["original_quoted"]["measured_in_this_run"] is False
     assert main(["bench", "env", *sizes]) == 0
     text = capsys.readouterr().out
-    assert "same run: batched " in text and "quoted, not measured in this run: the original" in text
+    assert "Same run: batched " in text and "Quoted, not measured in this run: the original" in text
+    assert text.startswith("Multi-Taxi, Grid Navigation") and "| measurement | steps/s | what |" in text
 
 
 def test_a_closed_pipe_ends_quietly_with_sigpipes_status():

@@ -124,4 +124,4 @@ def test_bench_reports_the_roof_of_each_variant(tmp_path, monkeypatch):
     assert pqn["ratio_to_dqn"] == pytest.approx(
         pqn["steps_per_s"] / off["variants"]["plain"]["steps_per_s"]
     )
-    assert "pqn plain" in format_table(off)
+    assert "| PQN plain |" in format_table(off)

@@ -15,6 +15,7 @@ from typing import Any, Literal
 import jax
 import numpy as np
 
+from rmgeco.bench.record import significant
 from rmgeco.envs.office import Office, make_office
 from rmgeco.envs.taxi import AutoReset, MultiTaxi, make_env
 
@@ -191,6 +192,34 @@ def run_env_bench(config: EnvBenchConfig) -> dict[str, Any]:
         "config": asdict(config),
         "options": GRID_NAVIGATION if config.env == "taxi" else OFFICE,
     }
+
+
+def format_env_table(result: dict[str, Any]) -> str:
+    """The result as a Markdown table (what ``rmgeco bench env`` prints and records), its
+    same-run ratios, and the original's quoted figure as a quote."""
+    config, devices = result["config"], result["devices"]
+    gymnasium_id = GYMNASIUM_IDS[config.get("env", "taxi")]
+    rows = [
+        ("batched", result["batched_steps_per_s"],
+         f"{config['batch_size']:,} envs, one jitted `lax.scan`, split over {devices} XLA host "
+         "devices"),
+        ("one env", result["single_steps_per_s"], "one env, a jitted `lax.scan`"),
+        ("Gymnasium adapter", result["gymnasium_steps_per_s"],
+         f'`gymnasium.make("{gymnasium_id}")`, one step per Python call'),
+    ]  # fmt: skip
+    world = ("Multi-Taxi, Grid Navigation on the 4x4 map (pickup only, 100 steps)"
+             if config.get("env", "taxi") == "taxi" else "Office, the published map (1000 steps)")
+    lines = [f"{world}: random actions, automatic resets; the best of {config['repeats']} runs.",
+             "", "| measurement | steps/s | what |", "|---|---:|---|"]  # fmt: skip
+    lines += [f"| {name} | {significant(value)} | {what} |" for name, value, what in rows]
+    lines += ["", f"Same run: batched {result['batched_over_single']:,}x one env; one env "
+              f"{result['single_over_gymnasium']:,}x the Gymnasium adapter."]  # fmt: skip
+    quoted = result["original_quoted"]
+    if quoted is not None:
+        lines += ["", f"Quoted, not measured in this run: {quoted['what']}, "
+                  f"{quoted['steps_per_s_low']:,}-{quoted['steps_per_s_high']:,} steps/s on "
+                  f"{quoted['where']}; a ratio to it compares two days."]  # fmt: skip
+    return "\n".join(lines)
 
 
 def check_sizes(config: EnvBenchConfig) -> None:

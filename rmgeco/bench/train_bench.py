@@ -33,6 +33,7 @@ import jax
 
 from rmgeco.algorithms.dqn import PAPER
 from rmgeco.algorithms.pqn import PQNConfig
+from rmgeco.bench.record import significant
 from rmgeco.bench.roofline import matmul_peak_gflops, step_flops
 from rmgeco.core.registry import get_context_space
 from rmgeco.training.setup import make_setup
@@ -184,32 +185,37 @@ def run_train_bench(config: TrainBenchConfig) -> dict[str, Any]:
 
 
 def format_table(result: dict[str, Any]) -> str:
-    """The result as a short text table."""
-    lines = [f"{'variant':<16} {'steps/s':>12} {'compile s':>10} {'x SB3':>8} {'x DQN':>6}"
-             f" {'MFLOP/step':>11} {'GFLOP/s':>8} {'roof steps/s':>13}"]  # fmt: skip
-    rows = [(f"dqn {name}", row) for name, row in result["variants"].items()]
-    rows += [(f"pqn {name}", row) for name, row in result.get("pqn", {}).items()]
+    """The result as a Markdown table (what ``rmgeco bench train`` prints and records): each
+    algorithm's variants, then the SB3 baseline, the matmul peak, and what the ratios compare."""
+    config = result["config"]
+    lines = [f"GN 4x4, {config['num_source']} obstacles contexts, 1x1 RM, {config['seeds']} seeds "
+             f"over {result['devices']} host devices; DQN with the paper's hyperparameters, PQN "
+             f"with its defaults; {config['steps']:,} steps per seed after a compiling chunk, "
+             "the training chunks alone (acting, RM, replay, learning; no evaluation).", ""]
+    lines += ["| agent | env steps/s | per core | compile s | x SB3 + PyG | x DQN | MFLOP / step "
+             "| GFLOP/s | roof steps/s |", "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]  # fmt: skip
+    rows = [(f"DQN {name}", row) for name, row in result["variants"].items()]
+    rows += [(f"PQN {name}", row) for name, row in result.get("pqn", {}).items()]
     for name, row in rows:
-        ratio = f"{row['ratio_to_sb3']:.0f}" if "ratio_to_sb3" in row else "-"
+        ratio = f"{row['ratio_to_sb3']:,.0f}" if "ratio_to_sb3" in row else "-"
         to_dqn = f"{row['ratio_to_dqn']:.1f}" if "ratio_to_dqn" in row else "-"
         roof = ["-", "-", "-"]
         if "roof_steps_per_s" in row:
-            roof = [f"{row['flops_per_step'] / 1e6:.2f}", f"{row['gflops_per_s']:.0f}",
-                    f"{row['roof_steps_per_s']:,.0f}"]  # fmt: skip
-        lines.append(
-            f"{name:<16} {row['steps_per_s']:>12,.0f} {row['compile_seconds']:>10.1f} {ratio:>8}"
-            f" {to_dqn:>6}"
-            f" {roof[0]:>11} {roof[1]:>8} {roof[2]:>13}"
-        )
-    if result.get("matmul_peak_gflops"):
-        lines.append(f"dense-matmul peak (1024^2, every device): "
-                     f"{result['matmul_peak_gflops']:,.0f} GFLOP/s")  # fmt: skip
+            roof = [f"{row['flops_per_step'] / 1e6:.2f}", significant(row["gflops_per_s"]),
+                    significant(row["roof_steps_per_s"])]  # fmt: skip
+        lines.append(f"| {name} | {significant(row['steps_per_s'])} | "
+                     f"{significant(row['steps_per_s_per_core'])} | "
+                     f"{row['compile_seconds']:.1f} | {ratio} | {to_dqn} | {' | '.join(roof)} |")  # fmt: skip
     sb3 = result["sb3"]
     if "steps_per_s" in sb3:
-        lines.append(f"SB3 + PyG GAT (AS+RS+GECO): {sb3['steps_per_s']:,.0f} steps/s from "
-                     f"{sb3['processes']} processes side by side, one per core rmgeco used "
-                     f"({sb3['steps_per_s_per_core']:,.0f} per core); x SB3 is on equal "
-                     "hardware")  # fmt: skip
+        lines.append(f"| SB3 DQN + PyG GAT (AS+RS+GECO) | {significant(sb3['steps_per_s'])} | "
+                     f"{significant(sb3['steps_per_s_per_core'])} | - | 1 | - | - | - | - |")  # fmt: skip
+        lines += ["", f"x SB3 + PyG is on equal hardware: the baseline ran as {sb3['processes']} "
+                  "processes side by side, one per core rmgeco used."]  # fmt: skip
     else:
-        lines.append(f"SB3 baseline: {sb3['skipped']}")
+        lines += ["", f"SB3 baseline: {sb3['skipped']}."]
+    if result.get("matmul_peak_gflops"):
+        lines += ["", "Roof: the steps/s at the dense-matmul peak (1024^2 float32 matmuls on "
+                  f"every device at once) of {significant(result['matmul_peak_gflops'])} "
+                  "GFLOP/s, measured in this run, with nothing else costing anything."]  # fmt: skip
     return "\n".join(lines)

@@ -1,0 +1,17 @@
+"""The sections of the benchmark page (docs/benchmarks.md): each one's heading and the table
+its command prints and records."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from rmgeco.bench.env_bench import format_env_table
+from rmgeco.bench.train_bench import format_table
+
+SECTIONS: dict[str, tuple[str, Callable[[dict[str, Any]], str]]] = {
+    "env-taxi": ("Multi-Taxi environment", format_env_table),
+    "env-office": ("Office environment", format_env_table),
+    "train": ("Training", format_table),
+}  # fmt: skip
+"""Section name -> (heading, table of the command's JSON result)."""
