@@ -13,6 +13,7 @@ from tests.compile_flags import full_compile, use_quick_compile
 from tests.coverage_pause import pause_coverage_while_compiling
 
 if TYPE_CHECKING:
+    from rmgeco.experiments.programs import Programs
     from rmgeco.training.results import Results
 
 
@@ -62,12 +63,22 @@ def geco_reference() -> Results:
 
 
 @pytest.fixture(scope="session")
-def tiny_store(tmp_path_factory: pytest.TempPathFactory) -> Path:
+def tiny_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Programs]:
     """The folder of :data:`tests.tiny_study.TINY` run straight through by the local executor,
-    in this process: the reference that killed, resumed and Ray-run studies must equal."""
+    in this process, and the compiled programs its runs shared."""
     from rmgeco.commands.experiment_cmd import run_study
+    from rmgeco.experiments.executors import LocalExecutor
+    from rmgeco.experiments.programs import Programs
     from tests.tiny_study import TINY
 
     folder = tmp_path_factory.mktemp("tiny") / "study"
-    run_study(TINY, folder, report=lambda _: None)
-    return folder
+    programs = Programs()
+    run_study(TINY, folder, report=lambda _: None, executor=LocalExecutor(programs))
+    return folder, programs
+
+
+@pytest.fixture(scope="session")
+def tiny_store(tiny_run: tuple[Path, Programs]) -> Path:
+    """The folder of :func:`tiny_run`: the reference that killed, resumed and Ray-run studies
+    must equal."""
+    return tiny_run[0]

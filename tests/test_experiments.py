@@ -101,7 +101,8 @@ def test_a_folder_of_another_study_is_refused(
 @pytest.mark.slow
 def test_smoke_study_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     out = tmp_path / "smoke"
-    args = ["reproduce", "smoke", "--out", str(out), "--source-sizes", "1", "--log", "tensorboard"]
+    args = ["reproduce", "smoke", "--out", str(out), "--source-sizes", "1", "--gnn-depth", "1",
+            "--log", "tensorboard"]  # fmt: skip
     assert main(args) == 0
     printed = capsys.readouterr().out
     assert "| whole | AS+RS+GECO | 1 |" in printed and "rmgeco plot" in printed

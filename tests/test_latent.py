@@ -32,11 +32,12 @@ def read_csv(path: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(handle))
 
 
-# Session-wide: computed once per test process, whatever order its users run in.
+# Session-wide: computed once per test process, whatever order its users run in; its users
+# share the xdist group "latent_geco_run", so the suite computes it once.
 @pytest.fixture(scope="session")
 def geco_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("latent") / "run"
-    assert main([*TINY, "--mods", "AS", "RS", "GECO", "--out", str(out)]) == 0
+    assert main([*TINY, "--mods", "AS", "RS", "GECO", "--gnn-depth", "1", "--out", str(out)]) == 0
     return out
 
 
@@ -67,6 +68,7 @@ def test_pca_of_points_on_one_line_and_of_one_point() -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("latent_geco_run")
 def test_config_round_trips_through_the_run_file(geco_run: Path) -> None:
     stored = json.loads((geco_run / "run.json").read_text())["config"]
     config = TrainConfig.from_dict(stored)
@@ -93,6 +95,7 @@ def mean_lengths(points: Points) -> dict[tuple[str, int], float]:
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("latent_geco_run")
 def test_visited_states_are_the_episodes_of_the_best_evaluation(geco_run: Path) -> None:
     for seed in (0, 1):
         run = load_trained(geco_run, seed)
@@ -111,6 +114,7 @@ def test_visited_states_are_the_episodes_of_the_best_evaluation(geco_run: Path) 
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("latent_geco_run")
 def test_node_embeddings_cover_every_state_of_every_machine(geco_run: Path) -> None:
     run = load_trained(geco_run)
     points = gnn_points(run)
@@ -131,6 +135,7 @@ def test_node_embeddings_cover_every_state_of_every_machine(geco_run: Path) -> N
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("latent_geco_run")
 def test_latent_writes_tables_pictures_and_the_explained_variance(
     geco_run: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -158,6 +163,7 @@ def test_latent_writes_tables_pictures_and_the_explained_variance(
     assert coords == pytest.approx(pca(points.vectors).coords, abs=1e-5)
 
 
+@pytest.mark.xdist_group("latent_geco_run")
 def test_latent_refuses_what_it_cannot_read(
     geco_run: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -14,6 +14,7 @@ EXAMPLE = Path(__file__).parents[1] / "docs" / "examples" / "new_environment.py"
 
 
 @pytest.mark.slow
+@pytest.mark.full_compile  # run-bound: the default level is quicker overall
 def test_the_worked_example_learns_its_source_context(monkeypatch):
     monkeypatch.setattr(registry, "_REGISTERED", {})  # the example's registration stays here
     results = runpy.run_path(str(EXAMPLE))["main"]()

@@ -200,8 +200,14 @@ LEARNERS = {
 }  # fmt: skip
 
 
+RUN_BOUND = {"qlearning", "dqn+crm"}
+"""Runs long enough that XLA's default level wins back its longer compile
+(tests/compile_flags.py)."""
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("name", LEARNERS)
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.full_compile)
+                                  if n in RUN_BOUND else n for n in LEARNERS])  # fmt: skip
 def test_each_algorithm_learns_the_corridor(name, corridor_set):
     config = _config(**LEARNERS[name], total_steps=8_192, eval_interval=4_096, num_seeds=4)
     results = train(config, corridor_set)

@@ -5,23 +5,23 @@ from __future__ import annotations
 
 import dataclasses
 import shutil
+from pathlib import Path
 
 import jax
 import pytest
 
 from rmgeco.algorithms.dqn import DEFAULT
 from rmgeco.envs.taxi.spaces import get_context_space
-from rmgeco.experiments.executors import LocalExecutor
 from rmgeco.experiments.programs import Programs
 from rmgeco.experiments.store import ResultsStore
 from rmgeco.experiments.study_config import ExperimentConfig
-from rmgeco.experiments.transfer_protocol import run_experiment
 from rmgeco.experiments.units import plan, run_unit, study_shapes, unit_contexts
 from rmgeco.training.setup import Shapes, make_setup
 from rmgeco.training.train import Trainer
 from rmgeco.training.train_config import TrainConfig
 from tests.geco_reference import contexts as geco_reference_contexts
 from tests.geco_reference import run as run_geco_reference
+from tests.tiny_study import TINY
 
 CONFIG = TrainConfig(algo=dataclasses.replace(DEFAULT, buffer_size=64), num_seeds=2,
                      eval_episodes=2, eval_interval=50, total_steps=100, progress=False,
@@ -60,28 +60,25 @@ def test_study_shapes_are_the_largest_of_each_sector_size() -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("tiny_study")  # on the worker that has computed tiny_run
 def test_the_runs_of_a_study_share_programs_and_give_the_results_of_fresh_ones(
-    tmp_path,
+    tiny_run: tuple[Path, Programs], tmp_path: Path
 ) -> None:
-    programs = Programs()
-    shared = ResultsStore.open(tmp_path / "shared", {"study": 1})
-    run_experiment(STUDY, shared, lambda _: None, executor=LocalExecutor(programs))
+    folder, programs = tiny_run
     trainers = [t for ts in programs.trainers.values() for t in ts]
     evaluators = [e for es in programs.evaluators.values() for e in es]
-    # 5 runs: scratch, both transfers and the 1-source run train on one context (one
-    # trainer), the 3-source run on three; they evaluate on 2 or 4 contexts (two evaluators).
-    assert len(plan(STUDY)) == 5 and len(trainers) == 2 and len(evaluators) == 2
-    assert all(t.traces["chunk"] == 1 for t in trainers)  # each traced once, then reused
-    assert sorted(e.traces for e in evaluators) == [1, 1]
-    # A run on programs built by others (the 3-source transfer: scratch's trainer, its
-    # source's evaluator), run again on programs of its own: the same rows. (Programs of
-    # the same shapes, compiled apart: quick compile suffices, unlike the padding test.)
+    # 3 runs: scratch and the transfer train on the target context, the source run on the
+    # source context (one trainer: one context each); all evaluate on both (one evaluator).
+    assert len(plan(TINY)) == 3 and len(trainers) == 1 and len(evaluators) == 1
+    assert trainers[0].traces["chunk"] == 1 and evaluators[0].traces == 1  # traced once
+    # The transfer ran on programs that scratch and its source built; run again on programs
+    # of its own, it writes the same rows. (Programs of the same shapes, compiled apart:
+    # quick compile suffices, unlike the padding test.)
     alone = ResultsStore.open(tmp_path / "alone", {"study": 1})
-    shutil.copytree(tmp_path / "shared/blobs", tmp_path / "alone/blobs")
-    name = "transfer/AS+RS+GECO/1x1/n=3"
-    unit = {u.name: u for u in plan(STUDY)}[name]
-    run_unit(STUDY, alone, unit, shapes=study_shapes(STUDY, plan(STUDY))["1"])
-    assert alone.read_unit(name) == shared.read_unit(name)
+    shutil.copytree(folder / "blobs", tmp_path / "alone/blobs")
+    unit = next(u for u in plan(TINY) if u.phase == "transfer")
+    run_unit(TINY, alone, unit, shapes=study_shapes(TINY, plan(TINY))[unit.resolution])
+    assert alone.read_unit(unit.name) == ResultsStore.load(folder).read_unit(unit.name)
 
 
 def test_a_trainer_is_not_moved_onto_contexts_of_other_shapes() -> None:

@@ -46,7 +46,9 @@ def config(**changes) -> TrainConfig:
 
 @functools.cache
 def trainer(**mods) -> Trainer:
-    """A compiled trainer per set of modifications (cached: compiling is the slow part)."""
+    """A compiled trainer per set of modifications (cached: compiling is the slow part; the
+    tests of one trainer share an xdist group, "train_plain" or "train_full_run", so that
+    one process compiles it)."""
     setup, source, _ = make_setup(config(**mods), contexts())
     return Trainer(setup, source)
 
@@ -72,6 +74,7 @@ def full_run():
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("train_full_run")
 def test_train_state_shapes_and_dtypes():
     _, state, stats = full_run()
     storage = state.agent.buffer.storage
@@ -105,6 +108,7 @@ def test_train_state_shapes_and_dtypes():
     )
 
 
+@pytest.mark.xdist_group("train_full_run")
 def test_no_retrace_between_chunks():
     trained = trainer(**FULL)
     full_run()
@@ -112,6 +116,7 @@ def test_no_retrace_between_chunks():
     assert trained.traces == {"init": 1, "chunk": 1}
 
 
+@pytest.mark.xdist_group("train_plain")
 def test_stored_reward_is_the_environment_reward_without_rs():
     state, _ = chunks(trainer(), 2)
     reward = np.asarray(state.agent.buffer.storage.reward)[:, : 2 * INTERVAL]
@@ -123,6 +128,7 @@ def test_stored_reward_is_the_environment_reward_without_rs():
     assert terminated.any()
 
 
+@pytest.mark.xdist_group("train_full_run")
 def test_stored_reward_is_the_shaped_rm_reward_with_rs():
     _, state, _ = full_run()
     machines = contexts().machines("source")
@@ -141,6 +147,7 @@ def _changed(before, after) -> bool:
                                                         jax.tree.leaves(after), strict=True))  # fmt: skip
 
 
+@pytest.mark.xdist_group("train_full_run")
 def test_geco_trains_the_gnn_and_geco_frozen_keeps_it():
     initial, state, _ = full_run()
     assert _changed(initial.agent.learner.params.embed, state.agent.learner.params.embed)
@@ -154,6 +161,7 @@ def test_geco_trains_the_gnn_and_geco_frozen_keeps_it():
     assert state.embeddings.shape[-1] == 32
 
 
+@pytest.mark.xdist_group("train_full_run")
 def test_target_gnn_runs_without_dropout_and_online_gnn_with_it():
     initial, _, _ = full_run()
     setup, source = trainer(**FULL).setup, trainer(**FULL).contexts
@@ -171,6 +179,7 @@ def test_target_gnn_runs_without_dropout_and_online_gnn_with_it():
     np.testing.assert_allclose(inputs_fn_nodes, expected, rtol=1e-6)
 
 
+@pytest.mark.xdist_group("train_plain")
 def test_every_episode_draws_its_context_uniformly():
     trained = trainer()
     draw = jax.jit(jax.vmap(lambda k: episodes.new_episode(trained.setup, trained.contexts, k)[2]))
@@ -221,6 +230,7 @@ def runner() -> Runner:
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("train_plain")
 def test_runner_resumes_from_its_checkpoint_like_an_uninterrupted_run(tmp_path):
     straight = runner().run(config())
     first = runner().run(config(total_steps=2 * INTERVAL, checkpoint_dir=str(tmp_path),
@@ -246,6 +256,7 @@ def test_runner_resumes_from_its_checkpoint_like_an_uninterrupted_run(tmp_path):
     assert runner().trainer.traces == {"init": 1, "chunk": 1} and runner().evaluator.traces == 1
 
 
+@pytest.mark.xdist_group("train_plain")
 def test_runner_stops_early_when_no_seed_improves_and_saves_its_tables(tmp_path):
     results = runner().run(config(total_steps=30 * INTERVAL, early_stopping_patience=1,
                                   early_stopping_min_steps=0))  # fmt: skip
@@ -259,6 +270,7 @@ def test_runner_stops_early_when_no_seed_improves_and_saves_its_tables(tmp_path)
         runner().run(config(eval_episodes=5))
 
 
+@pytest.mark.xdist_group("train_plain")
 def test_chunk_stats_count_finished_episodes():
     _, stats = chunks(trainer(), 1)
     host = jax.tree.map(np.asarray, stats)
@@ -276,7 +288,9 @@ def test_episode_starts_under_a_cond_equal_starting_them_every_step():
     steps = 4 * INTERVAL  # long enough for every seed to end an episode (<= 100 steps)
     seeds = 4 * jax.local_device_count()  # several per device: their episodes end apart
     setup, source, _ = make_setup(
-        config(algo=quiet, eval_interval=steps, total_steps=steps, num_seeds=seeds, **FULL),
+        config(
+            algo=quiet, eval_interval=steps, total_steps=steps, num_seeds=seeds, **FULL, gnn_depth=1
+        ),  # one GNN layer: the episode starts' embeddings, less to compile
         contexts(),
     )
     trained = Trainer(setup, source)
@@ -372,12 +386,14 @@ def _learn(mods: dict, steps: int):
 
 
 @pytest.mark.slow
+@pytest.mark.full_compile  # run-bound: the default level is quicker overall
 def test_default_as_rs_geco_learns_grid_navigation_on_every_seed():
     success = _learn(FULL, 30_000)
     assert np.all(success[-2:] >= 0.9), success  # the last two evaluations, every seed
 
 
 @pytest.mark.slow
+@pytest.mark.full_compile  # run-bound: the default level is quicker overall
 def test_default_plain_dqn_beats_a_random_policy():
     # A random policy succeeds in about 0.48 of 100-step episodes on this map (issue 4).
     # Plain DQN's greedy policy is not reliable on every seed (docs/agent.md, presets).
