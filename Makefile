@@ -6,11 +6,20 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+EXTRAS_STAMP := $(VENV)/.extras
 export XLA_FLAGS ?= --xla_force_host_platform_device_count=2
 
-.PHONY: install demo test lint bench clean
+.PHONY: install extras demo test lint bench clean
 
 install: $(STAMP)
+
+# Every optional extra on top (.ci/run installs them): the cross-checks against PyG, SB3 and
+# umap run instead of being skipped. torch is the CPU build, pinned in constraints.txt.
+extras: $(EXTRAS_STAMP)
+
+$(EXTRAS_STAMP): $(STAMP)
+	$(BIN)/pip install --quiet --no-compile -c constraints.txt -e ".[dev,sb3-pyg,umap]"
+	touch $(EXTRAS_STAMP)
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
