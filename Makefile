@@ -9,7 +9,7 @@ STAMP := $(VENV)/.installed
 EXTRAS_STAMP := $(VENV)/.extras
 export XLA_FLAGS ?= --xla_force_host_platform_device_count=2
 
-.PHONY: install extras demo test lint bench clean
+.PHONY: install extras demo test test-minutes lint bench clean
 
 install: $(STAMP)
 
@@ -39,7 +39,11 @@ demo: $(STAMP)
 # coverage of the package is reported at the end, with the slowest tests.
 test: $(STAMP)
 	RMGECO_XLA_CACHE=$(CURDIR)/.pytest_cache/xla $(BIN)/pytest -q -n 2 --dist loadgroup \
-		--cov=rmgeco --cov-report=term:skip-covered --durations=15
+		-m "not minutes" --cov=rmgeco --cov-report=term:skip-covered --durations=15
+
+# The learning runs of minutes that make test leaves out (the SB3 example learning Office t1).
+test-minutes: $(EXTRAS_STAMP)
+	$(BIN)/pytest -q -m minutes
 
 lint: $(STAMP)
 	$(BIN)/ruff check rmgeco tests benchmarks examples

@@ -98,11 +98,11 @@ class RMContextEnv(gym.Env):
     metadata: dict[str, Any] = {"render_modes": []}  # noqa: RUF012
 
     def __init__(
-        self, num_source: int = 10, context_seed: int = 0, sector_size: int = 1,
+        self, num_source: int = 10, context_seed: int = 0, resolution: int = 1,
         space: str = "obstacles", setting: str = "gn",
     ) -> None:  # fmt: skip
         contexts = get_context_space(space).sample(
-            setting, num_source, 1, seed=context_seed, resolution=sector_size
+            setting, num_source, 1, seed=context_seed, resolution=resolution
         )
         self.config = paper_config()
         setup, arrays, _ = make_setup(self.config, contexts, eval_sets=())
@@ -192,9 +192,9 @@ class RMContextEnv(gym.Env):
         return out
 
 
-def make_env(num_source: int = 10, context_seed: int = 0, sector_size: int = 1) -> RMContextEnv:
+def make_env(num_source: int = 10, context_seed: int = 0, resolution: int = 1) -> RMContextEnv:
     """The benchmark's env (the paper's task by default)."""
-    return RMContextEnv(num_source=num_source, context_seed=context_seed, resolution=sector_size)
+    return RMContextEnv(num_source=num_source, context_seed=context_seed, resolution=resolution)
 
 
 # ---------------------------------------------------------------------------------------------

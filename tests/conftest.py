@@ -27,6 +27,9 @@ def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line(
         "markers", "full_compile: compile at XLA's default level (tests/compile_flags.py)"
     )
+    config.addinivalue_line(
+        "markers", "minutes: a learning run of minutes, left out of make test (make test-minutes)"
+    )
     use_quick_compile()
     pause_coverage_while_compiling()
     if os.environ.get("RMGECO_XLA_CACHE", "off").lower() != "off":

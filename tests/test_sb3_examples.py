@@ -1,7 +1,8 @@
 """The shipped Stable-Baselines3 example: DQN learns Office t1 through RewardMachineWrapper,
 and with counterfactual experiences (CounterfactualDQN) it learns sooner on the same seeds.
 
-Skipped unless the ``sb3`` extra is installed; slow (a few minutes on 2 cores)."""
+Skipped unless the ``sb3`` extra is installed. The learning test takes minutes (about 250 s
+here): ``make test-minutes`` runs it, ``make test`` leaves it out."""
 
 from __future__ import annotations
 
@@ -31,7 +32,7 @@ def test_crm_rows_go_into_the_replay_buffer(example) -> None:
     assert set(np.argmax(rm_part, axis=1).tolist()) == {0, 1}
 
 
-@pytest.mark.slow
+@pytest.mark.minutes  # 4 min of SB3 on one core: `make test-minutes`, not `make test`
 def test_dqn_learns_t1_and_crm_learns_it_sooner(example) -> None:
     args = example.Args()  # 60,000 steps at most, seeds 0 and 1
     results = example.main(args)
