@@ -207,8 +207,11 @@ def format_env_table(result: dict[str, Any]) -> str:
         ("Gymnasium adapter", result["gymnasium_steps_per_s"],
          f'`gymnasium.make("{gymnasium_id}")`, one step per Python call'),
     ]  # fmt: skip
-    world = ("Multi-Taxi, Grid Navigation on the 4x4 map (pickup only, 100 steps)"
-             if config.get("env", "taxi") == "taxi" else "Office, the published map (1000 steps)")
+    world = (
+        "Multi-Taxi, Grid Navigation on the 4x4 map (pickup only, 100 steps)"
+        if config.get("env", "taxi") == "taxi"
+        else "Office, the published map (1000 steps)"
+    )
     lines = [f"{world}: random actions, automatic resets; the best of {config['repeats']} runs.",
              "", "| measurement | steps/s | what |", "|---|---:|---|"]  # fmt: skip
     lines += [f"| {name} | {significant(value)} | {what} |" for name, value, what in rows]

@@ -188,14 +188,18 @@ def format_table(result: dict[str, Any]) -> str:
     """The result as a Markdown table (what ``rmgeco bench train`` prints and records): each
     algorithm's variants, then the SB3 baseline, the matmul peak, and what the ratios compare."""
     config = result["config"]
-    lines = [f"GN 4x4, {config['num_source']} obstacles contexts, 1x1 RM, {config['seeds']} seeds "
-             f"over {result['devices']} host devices; DQN with the paper's hyperparameters, PQN "
-             f"with its defaults; {config['steps']:,} steps per seed after a compiling chunk, "
-             "the training chunks alone (acting, RM, replay, learning; no evaluation).", ""]
+    lines = [
+        f"GN 4x4, {config['num_source']} obstacles contexts, 1x1 RM, {config['seeds']} seeds "
+        f"over {result['devices']} host devices; DQN with the paper's hyperparameters, PQN "
+        f"with its defaults; {config['steps']:,} steps per seed after a compiling chunk, "
+        "the training chunks alone (acting, RM, replay, learning; no evaluation).",
+        "",
+    ]
     lines += ["| agent | env steps/s | per core | compile s | x SB3 + PyG | x DQN | MFLOP / step "
              "| GFLOP/s | roof steps/s |", "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]  # fmt: skip
-    rows = [(f"DQN {name}", row) for name, row in result["variants"].items()]
-    rows += [(f"PQN {name}", row) for name, row in result.get("pqn", {}).items()]
+    # In VARIANTS' order, whatever the order of the keys (a record's JSON sorts them).
+    rows = [(f"{algo.upper()} {name}", result[key][name]) for algo, key in (("dqn", "variants"),
+            ("pqn", "pqn")) for name in VARIANTS if name in result.get(key, {})]  # fmt: skip
     for name, row in rows:
         ratio = f"{row['ratio_to_sb3']:,.0f}" if "ratio_to_sb3" in row else "-"
         to_dqn = f"{row['ratio_to_dqn']:.1f}" if "ratio_to_dqn" in row else "-"
