@@ -141,7 +141,10 @@ def test_bench_env_prints_one_json_object(capsys):
     assert main(["bench", "env", *sizes]) == 0
     text = capsys.readouterr().out
     assert "Same run: batched " in text and "Quoted, not measured in this run: the original" in text
-    assert text.startswith("Multi-Taxi, Grid Navigation") and "| measurement | steps/s | what |" in text
+    assert (
+        text.startswith("Multi-Taxi, Grid Navigation")
+        and "| measurement | steps/s | what |" in text
+    )
 
 
 def test_a_closed_pipe_ends_quietly_with_sigpipes_status():
