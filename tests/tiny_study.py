@@ -1,5 +1,5 @@
 """The cheapest study that still transfers with GECO, shared by the tests that kill and resume
-studies: the smoke preset with AS+RS+GECO only, one GNN layer (the least to compile that
+studies and the one that counts the programs its runs share: the smoke preset with AS+RS+GECO only, one GNN layer (the least to compile that
 still embeds the machines), and one source size: a scratch and a source run side by side,
 and a transfer that waits on its source."""
 
