@@ -37,7 +37,10 @@ class ContextSetError(ValueError):
 
 
 def file_error(name: str, field: str, problem: str) -> ContextSetError:
-    return ContextSetError(f"{name}: {field}: {problem}")
+    """The error at ``field``, on one line: a key the file gave that is empty, padded or holds
+    a line break or another unprintable character is shown quoted (``'\\n'``)."""
+    plain = field.isprintable() and field.strip() == field != ""
+    return ContextSetError(f"{name}: {field if plain else repr(field)}: {problem}")
 
 
 _LABEL = re.compile(r"([A-Za-z_]\w*)((?:\[[^\]]*\])*): ")

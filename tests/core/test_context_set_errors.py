@@ -99,6 +99,9 @@ def test_a_missing_key_is_named() -> None:
 def test_an_unknown_key_and_a_wrong_format_are_named() -> None:
     message = _message(_changed(lambda d: d.update(colour="red")))
     assert "colour: unknown key; allowed: format, space" in message
+    # A key of the file's own, unprintable or empty, is quoted: the message stays one line.
+    assert "'\\n': unknown key; allowed:" in _message(_changed(lambda d: d.update({"\n": None})))
+    assert "'': unknown key; allowed:" in _message(_changed(lambda d: d.update({"": 1})))
     message = _message(_changed(lambda d: d.update(format="rmgeco.contexts/0")))
     assert "format: 'rmgeco.contexts/0': not a context set; need 'rmgeco.contexts/1'" in message
 
