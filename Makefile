@@ -1,13 +1,19 @@
 # rmgeco: every target sets up what it needs (a .venv with pinned installs).
 # constraints.txt pins every transitive version; pyproject.toml holds the supported ranges.
 # --no-compile: Python compiles a module when it is first imported, not every module of every
-# dependency at install (the install took 75 s with, 33 s without, here on 2026-12-24).
+# dependency at install (the install took 75 s with, 33 s without, here on 2026-12-24); what
+# it compiles is written once under the venv (PYTHONPYCACHEPREFIX below).
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 EXTRAS_STAMP := $(VENV)/.extras
 export XLA_FLAGS ?= --xla_force_host_platform_device_count=2
+# Python writes the bytecode of what it imports, once, where every later process reads it
+# (a process importing jax, torch and the rest compiles about 15 s of source without it), even
+# where the environment says PYTHONDONTWRITEBYTECODE; it goes under the venv, not the sources.
+export PYTHONDONTWRITEBYTECODE :=
+export PYTHONPYCACHEPREFIX := $(CURDIR)/$(VENV)/pycache
 
 .PHONY: install extras demo test test-minutes lint bench clean
 

@@ -18,6 +18,7 @@ import pytest
 from rmgeco.algorithms.pqn import PQNConfig
 from rmgeco.cli import main
 from rmgeco.experiments.presets import FIG7_ABLATION, PRESETS, get_preset, quick
+from rmgeco.experiments.programs import Programs
 from rmgeco.experiments.store import ResultsStore, StoreError
 from rmgeco.experiments.study_config import ExperimentConfig
 from rmgeco.experiments.units import plan
@@ -99,6 +100,7 @@ def test_a_folder_of_another_study_is_refused(
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("tiny_study")  # after tiny_run: its AS+RS+GECO programs are cached
 def test_smoke_study_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     out = tmp_path / "smoke"
     args = ["reproduce", "smoke", "--out", str(out), "--source-sizes", "1", "--gnn-depth", "1",
@@ -161,7 +163,13 @@ def test_smoke_study_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture) -
 
 @pytest.mark.slow
 @pytest.mark.xdist_group("tiny_study")  # on the worker that has computed tiny_store
-def test_a_killed_study_resumes_to_the_same_results(tmp_path: Path, tiny_store: Path) -> None:
+def test_a_killed_study_resumes_to_the_same_results(
+    tmp_path: Path, tiny_run: tuple[Path, Programs]
+) -> None:
+    from rmgeco.commands.experiment_cmd import run_study
+    from rmgeco.experiments.executors import LocalExecutor
+
+    tiny_store, programs = tiny_run
     env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2"}
     killed = tmp_path / "killed"
     command = [sys.executable, "-m", "rmgeco.cli", "reproduce", "smoke", *TINY_FLAGS, "--out",
@@ -177,7 +185,10 @@ def test_a_killed_study_resumes_to_the_same_results(tmp_path: Path, tiny_store: 
     done = len(list((killed / "units").glob("*.done")))
     assert 2 <= done < len(plan(TINY))
     assert not (killed / "metrics.csv").exists()
-    subprocess.run([*command, "--resume"], env=env, check=True, capture_output=True)
+    # Resumed here, on the programs the reference's runs compiled (what `--resume` runs).
+    lines: list[str] = []
+    run_study(TINY, killed, resume=True, report=lines.append, executor=LocalExecutor(programs))
+    assert lines[0] == f"resuming: {done} of {len(plan(TINY))} runs already done"
     for name in ("evals.csv", "metrics.csv"):
         assert (killed / name).read_bytes() == (tiny_store / name).read_bytes()
 

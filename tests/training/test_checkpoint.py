@@ -12,7 +12,7 @@ from flax import struct
 
 from rmgeco.training import checkpoint
 from rmgeco.training.train import seed_keys
-from tests.training.test_train import FULL, trainer
+from tests.training.test_train import TWO_LAYERS, trainer
 
 
 class Holder(struct.PyTreeNode):
@@ -70,11 +70,11 @@ def test_a_failed_write_leaves_the_old_file_and_no_temporary(tmp_path, monkeypat
     assert path.read_bytes() == b"old" and [p.name for p in tmp_path.iterdir()] == ["c.msgpack"]
 
 
-@pytest.mark.slow
+@pytest.mark.xdist_group("train_full_run")  # the trainer of tests/training/test_train.py
 def test_resumed_run_continues_bit_for_bit(tmp_path):
     """AS + RS + GECO: 2 chunks straight vs 1 chunk, save, load, 1 chunk; every leaf equal
     (parameters, optimizer, buffer, env states, RM states, keys, step)."""
-    trained = trainer(**FULL)
+    trained = trainer(**TWO_LAYERS)
     keys = seed_keys(trained.setup.config)
     straight, _ = trained.chunk(trained.chunk(trained.init(keys))[0])
     half, _ = trained.chunk(trained.init(keys))

@@ -61,14 +61,18 @@ def chunks(trained: Trainer, count: int):
 
 
 FULL = dict(abstract_state=True, reward_shaping=True, geco=True)  # AS + RS + GECO
+TWO_LAYERS = dict(**FULL, gnn_depth=2)
+"""AS + RS + GECO with two GNN layers, for the tests of what a chunk stores and updates: the
+least that has the paper's dropout between layers, and quicker to compile than three."""
 VARIANT = dict(abstract_state=True, abstract_state_kind="rm_state", geco=True, geco_frozen=True,
-               gnn_layer="gine", gnn_readout="both", gnn_features="paper")  # fmt: skip
+               gnn_layer="gine", gnn_readout="both", gnn_features="paper",
+               gnn_depth=1)  # fmt: skip
 
 
 @functools.cache
 def full_run():
-    """AS + RS + GECO: the initial state and the state after two chunks."""
-    trained = trainer(**FULL)
+    """AS + RS + GECO (two GNN layers): the initial state and the state after two chunks."""
+    trained = trainer(**TWO_LAYERS)
     initial = trained.init(seed_keys(trained.setup.config))  # kept: `chunks` makes its own
     return initial, *chunks(trained, 2)
 
@@ -110,7 +114,7 @@ def test_train_state_shapes_and_dtypes():
 
 @pytest.mark.xdist_group("train_full_run")
 def test_no_retrace_between_chunks():
-    trained = trainer(**FULL)
+    trained = trainer(**TWO_LAYERS)
     full_run()
     chunks(trained, 1)
     assert trained.traces == {"init": 1, "chunk": 1}
@@ -164,7 +168,7 @@ def test_geco_trains_the_gnn_and_geco_frozen_keeps_it():
 @pytest.mark.xdist_group("train_full_run")
 def test_target_gnn_runs_without_dropout_and_online_gnn_with_it():
     initial, _, _ = full_run()
-    setup, source = trainer(**FULL).setup, trainer(**FULL).contexts
+    setup, source = trainer(**TWO_LAYERS).setup, trainer(**TWO_LAYERS).contexts
     batch = jax.tree.map(lambda x: x[0, :8], initial.agent.buffer.storage)
     target = jax.tree.map(lambda x: x[0], initial.agent.learner.target_params.embed)
     featurize = train.Featurizer(setup, source)
@@ -325,11 +329,12 @@ def test_episode_starts_under_a_cond_equal_starting_them_every_step():
 
 
 def device_runs(seeds: int) -> tuple[bool, list]:
-    """Whether a GECO run of ``seeds`` seeds is split over the devices, and the actions its
-    buffer holds after one chunk (a chunk from its checkpoint must not retrace)."""
+    """Whether a run of ``seeds`` seeds is split over the devices, and the actions its buffer
+    holds after one chunk (a chunk from its checkpoint must not retrace). Plain DQN: how
+    seeds split does not depend on the inputs (GECO runs split in the studies of
+    tests/test_experiments.py), and the test takes 0.75 of its GECO form's time."""
     cfg = TrainConfig(algo=dataclasses.replace(DEFAULT, buffer_size=256), num_seeds=seeds,
-                      eval_interval=64, geco=True, gnn_depth=1, total_steps=64,
-                      progress=False)  # fmt: skip
+                      eval_interval=64, total_steps=64, progress=False)  # fmt: skip
     trained = Trainer(*make_setup(cfg, contexts())[:2])
     state, _ = trained.chunk(trained.init(seed_keys(cfg)))
     actions = np.asarray(state.agent.buffer.storage.action).tolist()
