@@ -17,7 +17,8 @@ import pytest
 
 from rmgeco.commands.experiment_cmd import run_study
 from rmgeco.experiments.executor_options import ExecutorOptions
-from rmgeco.experiments.executors import StudyProgress, duration
+from rmgeco.experiments.executors import LocalExecutor, StudyProgress, duration
+from rmgeco.experiments.programs import Programs
 from rmgeco.experiments.store import ResultsStore
 from rmgeco.experiments.transfer_protocol import make_executor
 from rmgeco.experiments.units import plan
@@ -136,14 +137,15 @@ def _same(a: Path, b: Path) -> None:
 @pytest.mark.slow
 @pytest.mark.xdist_group("tiny_study")
 def test_a_ray_study_with_a_worker_and_then_its_driver_killed_resumes_to_the_local_store(
-    local_cluster, tiny_store: Path, tmp_path: Path
+    local_cluster, tiny_run: tuple[Path, Programs], tmp_path: Path
 ) -> None:
     # One study, two kills (one run of the study on Ray costs half a minute of compiling):
     # a worker killed inside a unit is retried by Ray while the driver goes on; the driver,
     # killed after a number of finished units drawn at random and a random fraction of a
-    # second more (named when it fails), is resumed by another. The drivers join the running
-    # cluster, which outlives the killed one (as a cluster started with `ray start` does);
-    # Ray ends the tasks of a driver that died.
+    # second more (named when it fails), is resumed. The driver joins the running cluster,
+    # which outlives it (as a cluster started with `ray start` does); Ray ends the tasks of
+    # a driver that died.
+    tiny_store, programs = tiny_run
     seed = random.randrange(2**32)
     draw = random.Random(seed)
     kill_after, delay = draw.randint(1, len(plan(TINY)) - 1), draw.uniform(0.0, 0.5)
@@ -174,23 +176,24 @@ def test_a_ray_study_with_a_worker_and_then_its_driver_killed_resumes_to_the_loc
     driver.wait()
     done = len(list((out / "units").glob("*.done")))
     assert kill_after <= done < len(plan(TINY)) and not (out / "evals.csv").exists(), moment
-    # Resumed by this process (another driver of the cluster, its Ray executor measured).
+    # Resumed here by the local executor, on the programs the reference's runs compiled (a
+    # store is the executor's to fill, not its to own; a Ray driver of its own would spend
+    # half a minute starting workers and tracing again).
     lines: list[str] = []
-    run_study(TINY, out, resume=True, report=lines.append,
-              executor=make_executor(ExecutorOptions("ray")))  # fmt: skip
+    run_study(TINY, out, resume=True, report=lines.append, executor=LocalExecutor(programs))
     # A worker busy when its driver died may still have saved its unit before Ray ended it.
     resumed_from = re.fullmatch(r"resuming: (\d+) of (\d+) runs already done", lines[0])
     assert resumed_from is not None, (lines, moment)
     assert done <= int(resumed_from[1]) < int(resumed_from[2]) == len(plan(TINY)), moment
     _same(tiny_store, out)
-    # One line per unit it ran, the last with the study's end; every unit's seconds in its
-    # done marker.
+    # One "done" line per unit it ran, the last with the study's end; every unit's seconds
+    # in its done marker.
     todo = len(plan(TINY)) - int(resumed_from[1])
-    progress = [line for line in lines if line.startswith("[")]
+    progress = [line for line in lines if line.startswith("[") and " done " in line]
     assert [line.split()[:2] for line in progress] == [
         [f"[{k}/{todo}]", "done"] for k in range(1, todo + 1)]  # fmt: skip
     assert progress[-1].endswith("; study done")
-    seconds = ResultsStore.load(out).unit_seconds()
+    seconds = ResultsStore.load(out).unit_seconds()  # Ray's units and the local ones
     assert set(seconds) == {u.name for u in plan(TINY)}
     assert all(s["wall"] > 0 for s in seconds.values())
 
