@@ -28,8 +28,10 @@ QUICK_COMPILE_ENV = "JAX_DISABLE_MOST_OPTIMIZATIONS"
 
 
 def use_quick_compile() -> None:
-    """Compile quickly in this process and in every process it starts."""
+    """Compile quickly in this process and in every process it starts; numba too (umap's
+    functions at LLVM -O0: the umap cross-check took 27 s instead of 32, cold, alone)."""
     os.environ[QUICK_COMPILE_ENV] = "1"
+    os.environ.setdefault("NUMBA_OPT", "0")  # read when numba is first imported
     jax.config.update("jax_disable_most_optimizations", True)
 
 

@@ -21,6 +21,15 @@ TINY = ["--num-source", "1", "--num-target", "0", "--num-seeds", "1", "--eval-in
         "--total-steps", "500", "--eval-episodes", "1", "--no-progress"]  # fmt: skip
 
 
+def started(out: Path) -> None:
+    """``out`` as ``rmgeco train *TINY --out out`` leaves it before it trains (its run.json and
+    contexts.json: what a resume is checked against; training first would only cost time)."""
+    command = TrainCommand(num_source=1, num_target=0, out=out, progress=False,
+                           train=TrainConfig(num_seeds=1, total_steps=500, eval_interval=500,
+                                             eval_episodes=1))  # fmt: skip
+    start_folder(out, command.train_config(), command.context_set())
+
+
 def refused(capsys: pytest.CaptureFixture[str], args: list[str]) -> str:
     """Run the CLI, assert exit code 2 and one line on stderr without a traceback; return it.
     (A bad ``--algo.FIELD`` is reported by tyro, which parses the algorithm's config: its
@@ -87,13 +96,11 @@ def test_train_never_writes_into_a_study_folder_or_a_folder_of_other_files(
     assert "is a file" in refused(capsys, ["train", *TINY, "--out", str(afile)])
 
 
-@pytest.mark.slow
 def test_resume_refuses_another_configuration_naming_the_keys(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     out = tmp_path / "run"
-    assert main(["train", *TINY, "--out", str(out)]) == 0
-    capsys.readouterr()
+    started(out)
     stored = json.loads((out / "run.json").read_text())
     assert stored["command"] == "rmgeco train" and stored["config"]["num_seeds"] == 1
     assert "total_steps" not in stored["config"]  # a resume may go further
@@ -109,13 +116,9 @@ def test_resume_refuses_another_configuration_naming_the_keys(
 def test_a_run_refuses_outputs_it_cannot_write_before_it_trains(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    # A folder as a run leaves it before training (training here would only cost time): a
-    # resume of it checks every output before it trains or moves the checkpoint on.
+    # A resume checks every output before it trains or moves the checkpoint on.
     out = tmp_path / "run"
-    command = TrainCommand(num_source=1, num_target=0, out=out, progress=False,
-                           train=TrainConfig(num_seeds=1, total_steps=500, eval_interval=500,
-                                             eval_episodes=1))  # fmt: skip
-    start_folder(out, command.train_config(), command.context_set())
+    started(out)
     resume = ["train", *TINY, "--out", str(out), "--resume"]
     (out / "tensorboard").write_text("")
     before = {p.name: p.stat().st_mtime_ns for p in out.iterdir()}

@@ -32,6 +32,7 @@ def _setup(contexts, **mods):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("roofline")  # the bench's FLOP counts below load its programs
 def test_step_flops_add_up_and_count_the_gnn(contexts):
     plain = step_flops(*_setup(contexts))
     geco_setup, geco_source = _setup(contexts, geco=True)
@@ -89,6 +90,7 @@ def test_the_sb3_processes_overlap(tmp_path, monkeypatch):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("roofline")
 def test_bench_reports_the_roof_of_each_variant(tmp_path, monkeypatch):
     # DQN alone with the roof, then both algorithms without it: each program compiles once.
     script = tmp_path / "sb3_baseline.py"
