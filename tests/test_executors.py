@@ -3,6 +3,7 @@ one (a killed worker retried, a killed driver resumed, to the local store byte f
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import random
 import re
@@ -84,19 +85,118 @@ def test_without_the_extra_the_ray_executor_says_how_to_install_it(monkeypatch) 
         make_executor(ExecutorOptions("ray"))
 
 
-def test_ray_is_refused_where_it_cannot_serve(capsys: pytest.CaptureFixture) -> None:
-    from rmgeco.cli import main
+class _FakeRay:
+    """Ray's calls the executor makes, with tasks run at once in this process: the order
+    they were submitted in, what each waited for, and what was cancelled."""
 
-    assert main(["reproduce", "office-crm", "--executor", "ray"]) == 2
+    def __init__(self) -> None:
+        self.options: dict = {}
+        self.submitted: list[tuple[str, tuple]] = []
+        self.cancelled: list[str] = []
+
+    def cluster_resources(self) -> dict[str, float]:
+        return {"CPU": 2.0}
+
+    def remote(self, fn):
+        fake = self
+
+        class Task:
+            def options(self, **options):
+                fake.options = options
+                return self
+
+            def remote(self, config, folder, unit, shapes, events, *after):
+                fake.submitted.append((unit.name, after))
+                try:
+                    return _FakeRef(unit.name, fn(config, folder, unit, shapes, events, *after))
+                except Exception as error:  # Ray raises it from get
+                    return _FakeRef(unit.name, error=error)
+
+        return Task()
+
+    def wait(self, refs: list, num_returns: int):
+        return refs[:num_returns], refs[num_returns:]
+
+    def get(self, ref: _FakeRef):
+        if ref.error is not None:
+            raise ref.error
+        return ref.value
+
+    def cancel(self, ref: _FakeRef, force: bool) -> None:
+        assert force
+        self.cancelled.append(ref.name)
+
+
+@dataclasses.dataclass(eq=False)  # hashed by identity, as Ray's object refs
+class _FakeRef:
+    name: str
+    value: dict | None = None
+    error: Exception | None = None
+
+
+def test_ray_executor_submits_transfers_after_their_sources_and_cancels_the_rest_on_error(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    from rmgeco.experiments import ray_executor
+
+    fake = _FakeRay()
+    monkeypatch.setattr(ray_executor, "_ray", lambda: fake)
+    failing: set[str] = set()
+
+    def run_unit_task(config, folder, unit, shapes, events, *after):
+        if unit.name in failing:
+            raise RuntimeError(f"{unit.name} failed")
+        return {"wall": 2.0}
+
+    monkeypatch.setattr(ray_executor, "run_unit_task", run_unit_task)
+    units = plan(TINY)
+    scratch, source, transfer = (next(u for u in units if u.phase == p)
+                                 for p in ("scratch", "source", "transfer"))  # fmt: skip
+    store = ResultsStore.open(tmp_path / "study", TINY.to_dict())
+    executor = ray_executor.RayExecutor(ExecutorOptions("ray", unit_retries=2),
+                                        started_here=False)  # fmt: skip
+    lines: list[str] = []
+    shapes = {u.resolution: None for u in units}
+    executor.run(TINY, store, units, shapes, None, StudyProgress(len(units), lines.append))
+    assert fake.options == {"num_cpus": 1.0, "num_gpus": 0.0, "max_retries": 2,
+                            "retry_exceptions": False}  # fmt: skip
+    after = dict(fake.submitted)
+    assert list(after) == [u.name for u in units]
+    assert after[scratch.name] == after[source.name] == ()
+    assert [ref.name for ref in after[transfer.name]] == [source.name]  # waits on its source
+    assert [line.split()[:3] for line in lines] == [
+        [f"[{k}/3]", "done", u.name] for k, u in enumerate(units, 1)]  # fmt: skip
+    assert lines[-1].endswith("in 2 s; study done") and not fake.cancelled
+    # A unit that fails fails the study; the units not yet waited for are cancelled.
+    failing.add(units[0].name)
+    fake.submitted.clear()
+    with pytest.raises(RuntimeError, match=re.escape(f"{units[0].name} failed")):
+        executor.run(TINY, store, units, shapes, None, StudyProgress(len(units), lines.append))
+    assert fake.cancelled == [u.name for u in units[1:]]
+
+
+def test_ray_is_refused_where_it_cannot_serve(
+    capsys: pytest.CaptureFixture, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from rmgeco.cli import main
+    from rmgeco.experiments import ray_executor
+
+    out = ["--out", str(tmp_path / "study")]
+    assert main(["reproduce", "office-crm", "--executor", "ray", *out]) == 2
     assert "--executor ray: for transfer studies; office-crm is a learning study" in (
         capsys.readouterr().err
     )
-    pytest.importorskip("ray", reason="the ray extra is not installed")
-    assert main(["reproduce", "smoke", "--executor", "ray", "--ray-address", "ray://h:1",
-                 "--ray-cpus", "2"]) == 2  # fmt: skip
-    assert "--ray-cpus 2: sizes a local cluster; the cluster at ray://h:1 has its own" in (
-        capsys.readouterr().err
-    )
+    # Refused whether or not Ray is already running in this process (a script's, or another
+    # test's cluster): it would otherwise run the study on that one and ignore the flags.
+    for running in (False, True):
+        fake = type("Ray", (), {"is_initialized": staticmethod(lambda running=running: running)})
+        monkeypatch.setattr(ray_executor, "_ray", lambda fake=fake: fake)
+        assert main(["reproduce", "smoke", "--executor", "ray", "--ray-address", "ray://h:1",
+                     "--ray-cpus", "2", *out]) == 2  # fmt: skip
+        assert "--ray-cpus 2: sizes a local cluster; the cluster at ray://h:1 has its own" in (
+            capsys.readouterr().err
+        )
+    assert not (tmp_path / "study").exists()
 
 
 def _ray_processes(title: bytes) -> list[int]:

@@ -110,12 +110,12 @@ class RayExecutor:
         """Join ``options.ray_address`` (or ``$RAY_ADDRESS``), or start a local cluster;
         a Ray already initialised in this process (e.g. by a script) is used as it is."""
         ray = _ray()
-        if ray.is_initialized():
-            return cls(options, started_here=False)
         address = options.ray_address or os.environ.get("RAY_ADDRESS") or None
         if address is not None and options.ray_cpus is not None:
             raise ValueError(f"--ray-cpus {options.ray_cpus}: sizes a local cluster; the "
                              f"cluster at {address} has its own")  # fmt: skip
+        if ray.is_initialized():
+            return cls(options, started_here=False)
         if address is not None:
             check_reachable(address)
         # Before the cluster starts, so that a start that fails half-way is reaped too.
