@@ -100,12 +100,25 @@ def test_a_folder_of_another_study_is_refused(
 
 
 @pytest.mark.slow
-@pytest.mark.xdist_group("tiny_study")  # after tiny_run: its AS+RS+GECO programs are cached
-def test_smoke_study_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+@pytest.mark.xdist_group("tiny_study")
+def test_smoke_study_end_to_end(
+    tmp_path: Path, capsys: pytest.CaptureFixture, tiny_run: tuple[Path, Programs],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:  # fmt: skip
+    from rmgeco.experiments import transfer_protocol
+    from rmgeco.experiments.executors import LocalExecutor
+
+    # The command's local executor starts from (a copy of) the programs of tiny_run, whose
+    # runs are this study's AS+RS+GECO ones: only the AS+RS programs are built here.
+    built = tiny_run[1]
+    programs = Programs({k: list(v) for k, v in built.trainers.items()},
+                        {k: list(v) for k, v in built.evaluators.items()})  # fmt: skip
+    monkeypatch.setattr(transfer_protocol, "LocalExecutor", lambda: LocalExecutor(programs))
     out = tmp_path / "smoke"
     args = ["reproduce", "smoke", "--out", str(out), "--source-sizes", "1", "--gnn-depth", "1",
             "--log", "tensorboard"]  # fmt: skip
     assert main(args) == 0
+    assert sum(map(len, programs.trainers.values())) == 2  # tiny_run's and AS+RS's
     printed = capsys.readouterr().out
     assert "| whole | AS+RS+GECO | 1 |" in printed and "rmgeco plot" in printed
     store = ResultsStore.load(out)

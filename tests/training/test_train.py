@@ -393,7 +393,8 @@ def _learn(mods: dict, steps: int):
 @pytest.mark.slow
 @pytest.mark.full_compile  # run-bound: the default level is quicker overall
 def test_default_as_rs_geco_learns_grid_navigation_on_every_seed():
-    success = _learn(FULL, 30_000)
+    # Both seeds reach 1.0 by 10,000 steps (2026-12-24; 0.8 at 5,000): 20,000 leaves margin.
+    success = _learn(FULL, 20_000)
     assert np.all(success[-2:] >= 0.9), success  # the last two evaluations, every seed
 
 
