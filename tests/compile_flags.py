@@ -14,25 +14,66 @@ thousands of steps: there the quicker program wins back its longer compile (the 
 learning test took 33 s instead of 40, plain DQN's 25 instead of 30, one after the other on
 2 cores). Every process the suite starts inherits the setting through
 ``$JAX_DISABLE_MOST_OPTIMIZATIONS``.
+
+Quick programs also compile their fusions with XLA's older CPU emitters
+(``--xla_cpu_use_fusion_emitters=false``, in ``$XLA_FLAGS`` so that the suite's subprocesses
+and Ray workers compile alike): the backend's share of the suite fell from 589 to 413 s
+(``jax.monitoring`` over ``make test``, 2026-12-24), a GECO chunk program from about 6 s to
+4 s. Their floats differ in the last bits from the newer emitters', so the ``full_compile``
+tests switch the newer ones back on, program by program (:func:`full_compile`): they compile
+exactly as users' runs do.
 """
 
 from __future__ import annotations
 
 import contextlib
+import functools
 import os
 from collections.abc import Iterator
+from typing import Any
 
 import jax
+from jax._src import compiler, xla_bridge
 
 QUICK_COMPILE_ENV = "JAX_DISABLE_MOST_OPTIMIZATIONS"
+EMITTERS = "xla_cpu_use_fusion_emitters"
+"""The XLA option that picks the CPU backend's fusion emitters (newer: true, XLA's default)."""
 
 
 def use_quick_compile() -> None:
     """Compile quickly in this process and in every process it starts; numba too (umap's
     functions at LLVM -O0: the umap cross-check took 27 s instead of 32, cold, alone)."""
+    if xla_bridge.backends_are_initialized():  # $XLA_FLAGS is read once, at that point
+        raise RuntimeError("use_quick_compile: call it before JAX starts its backends")
+    flags = os.environ.get("XLA_FLAGS", "")
+    if EMITTERS not in flags:
+        os.environ["XLA_FLAGS"] = f"{flags} --{EMITTERS}=false".strip()
     os.environ[QUICK_COMPILE_ENV] = "1"
     os.environ.setdefault("NUMBA_OPT", "0")  # read when numba is first imported
     jax.config.update("jax_disable_most_optimizations", True)
+    if not hasattr(compiler.get_compile_options, "__wrapped__"):
+        compiler.get_compile_options = _default_emitters_at_full_level(compiler.get_compile_options)
+
+
+def _default_emitters_at_full_level(get_compile_options: Any) -> Any:
+    """``get_compile_options`` that asks for XLA's own fusion emitters when the program
+    compiles at XLA's default level (:func:`full_compile`); ``$XLA_FLAGS`` holds otherwise."""
+
+    @functools.wraps(get_compile_options)
+    def options(*args: Any, env_options_overrides: Any = None, **kwargs: Any) -> Any:
+        if not jax.config.read("jax_disable_most_optimizations"):
+            env_options_overrides = {EMITTERS: True, **dict(env_options_overrides or {})}
+        return get_compile_options(*args, env_options_overrides=env_options_overrides, **kwargs)
+
+    return options
+
+
+def two_device_xla_flags() -> str:
+    """This process's ``$XLA_FLAGS`` with two host devices: for a process a test starts that
+    must split seeds over two devices, and compile as the suite does."""
+    device_count = "--xla_force_host_platform_device_count"
+    kept = [f for f in os.environ.get("XLA_FLAGS", "").split() if not f.startswith(device_count)]
+    return " ".join([f"{device_count}=2", *kept])
 
 
 @contextlib.contextmanager

@@ -12,7 +12,7 @@ import jax.numpy as jnp
 import pytest
 from jax._src import compiler
 
-from tests.compile_flags import QUICK_COMPILE_ENV
+from tests.compile_flags import EMITTERS, QUICK_COMPILE_ENV, two_device_xla_flags
 
 
 def llvm_level() -> int:
@@ -21,16 +21,29 @@ def llvm_level() -> int:
     return options.executable_build_options.debug_options.xla_backend_optimization_level
 
 
+def emitter_overrides() -> list:
+    """The fusion-emitter options a program compiled now gets on top of ``$XLA_FLAGS``."""
+    options = compiler.get_compile_options(num_replicas=1, num_partitions=1)
+    return [value for name, value in options.env_option_overrides if name == EMITTERS]
+
+
 def test_the_suite_and_the_processes_it_starts_compile_quickly() -> None:
     assert jax.config.read("jax_disable_most_optimizations")
     assert os.environ[QUICK_COMPILE_ENV] == "1"
     assert llvm_level() == 0
+    # The older fusion emitters, for this process and every process it starts.
+    assert f"--{EMITTERS}=false" in os.environ["XLA_FLAGS"].split()
+    assert emitter_overrides() == []
+    flags = two_device_xla_flags().split()
+    assert flags[0] == "--xla_force_host_platform_device_count=2"
+    assert f"--{EMITTERS}=false" in flags and len(flags) == len(set(flags))
 
 
 @pytest.mark.full_compile
 def test_a_full_compile_test_compiles_at_the_default_level() -> None:
     assert not jax.config.read("jax_disable_most_optimizations")
     assert llvm_level() == 3
+    assert emitter_overrides() == [True]  # XLA's own emitters, as users' runs compile
 
 
 def test_coverage_pauses_while_jax_lowers_and_resumes_with_its_own_tracer() -> None:

@@ -23,7 +23,7 @@ from rmgeco.experiments.programs import Programs
 from rmgeco.experiments.store import ResultsStore
 from rmgeco.experiments.transfer_protocol import make_executor
 from rmgeco.experiments.units import plan
-from tests.compile_flags import QUICK_COMPILE_ENV
+from tests.compile_flags import QUICK_COMPILE_ENV, two_device_xla_flags
 from tests.tiny_study import TINY, TINY_FLAGS
 
 XLA_FLAGS = "--xla_force_host_platform_device_count=2"
@@ -218,7 +218,7 @@ def local_cluster():
     still lasts seconds, its programs' tracing alone, time enough to be killed inside)."""
     ray = pytest.importorskip("ray", reason="the ray extra is not installed")
     env = {key: os.environ.get(key, "off") for key in ("RMGECO_XLA_CACHE", QUICK_COMPILE_ENV)}
-    env["XLA_FLAGS"] = XLA_FLAGS  # workers compile as the test process does
+    env["XLA_FLAGS"] = two_device_xla_flags()  # workers compile as the test process does
     # Ray runs its workers at niceness 15: beside the other test process they would get
     # almost no CPU and wait for it to finish; at 0 they share the cores fairly.
     with pytest.MonkeyPatch.context() as patch:
@@ -251,7 +251,7 @@ def test_a_ray_study_with_a_worker_and_then_its_driver_killed_resumes_to_the_loc
     kill_after, delay = draw.randint(1, len(plan(TINY)) - 1), draw.uniform(0.0, 0.5)
     moment = f"seed {seed}: the driver killed {delay:.2f} s after its unit {kill_after}"
     address = local_cluster.get_runtime_context().gcs_address
-    env = {**os.environ, "XLA_FLAGS": XLA_FLAGS}
+    env = {**os.environ, "XLA_FLAGS": two_device_xla_flags()}
     out = tmp_path / "study"
     command = [sys.executable, "-m", "rmgeco.cli", "reproduce", "smoke", *TINY_FLAGS,
                "--executor", "ray", "--ray-address", address, "--out", str(out)]  # fmt: skip

@@ -26,6 +26,7 @@ from rmgeco.latent.points import q_points
 from rmgeco.latent.trained import load_trained
 from rmgeco.training.tensorboard import read_scalars
 from rmgeco.training.train_config import TrainConfig
+from tests.compile_flags import two_device_xla_flags
 from tests.test_latent import mean_lengths
 from tests.tiny_study import TINY, TINY_FLAGS
 
@@ -183,7 +184,7 @@ def test_a_killed_study_resumes_to_the_same_results(
     from rmgeco.experiments.executors import LocalExecutor
 
     tiny_store, programs = tiny_run
-    env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2"}
+    env = {**os.environ, "XLA_FLAGS": two_device_xla_flags()}
     killed = tmp_path / "killed"
     command = [sys.executable, "-m", "rmgeco.cli", "reproduce", "smoke", *TINY_FLAGS, "--out",
                str(killed)]  # fmt: skip

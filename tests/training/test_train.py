@@ -26,6 +26,7 @@ from rmgeco.training.runner import EarlyStopping, Runner
 from rmgeco.training.setup import make_setup
 from rmgeco.training.train import ChunkStats, Trainer, seed_keys
 from rmgeco.training.train_config import TrainConfig
+from tests.compile_flags import two_device_xla_flags
 from tests.scripts import ROOT
 
 INTERVAL, CAPACITY, SEEDS = 96, 512, 2
@@ -360,7 +361,7 @@ def test_seeds_split_over_two_host_devices_give_the_same_runs():
     if jax.local_device_count() >= 2:  # as under make test
         runs = two_and_one_device_runs()
     else:  # a process of its own, with two host devices
-        env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2"}
+        env = {**os.environ, "XLA_FLAGS": two_device_xla_flags()}
         code = (
             "import json, tests.training.test_train as t; "
             "print(json.dumps(t.two_and_one_device_runs()))"
