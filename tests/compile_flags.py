@@ -41,15 +41,16 @@ EMITTERS = "xla_cpu_use_fusion_emitters"
 
 
 def use_quick_compile() -> None:
-    """Compile quickly in this process and in every process it starts; numba too (umap's
-    functions at LLVM -O0: the umap cross-check took 27 s instead of 32, cold, alone)."""
+    """Compile quickly in this process and in every process it starts. numba's functions
+    (umap's, the one user) run as Python, uncompiled: umap's cross-check fits 60 points,
+    which took 8 s so, against 28 s to compile and run them at LLVM -O0 (2026-12-24, alone)."""
     if xla_bridge.backends_are_initialized():  # $XLA_FLAGS is read once, at that point
         raise RuntimeError("use_quick_compile: call it before JAX starts its backends")
     flags = os.environ.get("XLA_FLAGS", "")
     if EMITTERS not in flags:
         os.environ["XLA_FLAGS"] = f"{flags} --{EMITTERS}=false".strip()
     os.environ[QUICK_COMPILE_ENV] = "1"
-    os.environ.setdefault("NUMBA_OPT", "0")  # read when numba is first imported
+    os.environ.setdefault("NUMBA_DISABLE_JIT", "1")  # read when numba is first imported
     jax.config.update("jax_disable_most_optimizations", True)
     if not hasattr(compiler.get_compile_options, "__wrapped__"):
         compiler.get_compile_options = _default_emitters_at_full_level(compiler.get_compile_options)

@@ -34,6 +34,7 @@ def test_the_suite_and_the_processes_it_starts_compile_quickly() -> None:
     # The older fusion emitters, for this process and every process it starts.
     assert f"--{EMITTERS}=false" in os.environ["XLA_FLAGS"].split()
     assert emitter_overrides() == []
+    assert os.environ["NUMBA_DISABLE_JIT"] == "1"  # umap's numba functions run as Python
     flags = two_device_xla_flags().split()
     assert flags[0] == "--xla_force_host_platform_device_count=2"
     assert f"--{EMITTERS}=false" in flags and len(flags) == len(set(flags))
