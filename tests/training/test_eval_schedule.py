@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import dataclasses
 
+import jax
+import numpy as np
 import pytest
 
 from rmgeco.experiments.metrics import time_to_threshold
@@ -34,11 +36,14 @@ def test_evaluations_do_not_depend_on_the_chunk_length(geco_reference) -> None:
     assert coarse.config.eval_interval == 192 and coarse.config.total_steps == 384
     fine = dataclasses.replace(coarse.config, eval_interval=96, dense_eval_steps=96,
                                late_eval_interval=192)  # fmt: skip
-    dense = run_geco_reference(fine).eval_rows
-    assert sorted({r["step"] for r in dense}) == [0, 96, 288, 384]
+    dense = run_geco_reference(fine)
+    assert sorted({r["step"] for r in dense.eval_rows}) == [0, 96, 288, 384]
     # chunks of 96 steps and chunks of 192 reach the same agents at the steps both evaluate
-    same = [r for r in dense if r["step"] in (0, 384)]
+    same = [r for r in dense.eval_rows if r["step"] in (0, 384)]
     assert same == [r for r in coarse.eval_rows if r["step"] in (0, 384)]
+    # the agents themselves, bit for bit (their greedy episodes all time out this early, so
+    # the evaluations alone could not tell two agents apart)
+    jax.tree.map(np.testing.assert_array_equal, dense.state.agent, coarse.state.agent)
 
 
 def test_time_to_threshold_resolves_to_the_dense_schedule() -> None:
