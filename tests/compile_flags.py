@@ -9,11 +9,11 @@ The floats of such a program may differ from those of users' runs in their last 
 contracts multiply-adds at its default level; a study's evaluations were the same). So a test
 that asserts that two *different* programs give the same floats (padded shapes, chunk
 lengths, one program against its parts) is marked ``full_compile`` and
-compiles at XLA's default level, as users' runs do. So is a test that trains for tens of
-thousands of steps: there the quicker program wins back its longer compile (the GECO
-learning test took 33 s instead of 40, plain DQN's 25 instead of 30, one after the other on
-2 cores). Every process the suite starts inherits the setting through
-``$JAX_DISABLE_MOST_OPTIMIZATIONS``.
+compiles at XLA's default level, as users' runs do. So is a test that trains long enough
+for the quicker program to win back its longer compile, or to come even (plain DQN's 60,000
+steps: 21-25 s either way; the docs' worked example, 23 s; alone, on 2 cores, 2026-12-24; the
+GECO learning test now trains quicker at the quick level, 22 s against 28). Every process the
+suite starts inherits the setting through ``$JAX_DISABLE_MOST_OPTIMIZATIONS``.
 
 Quick programs also compile their fusions with XLA's older CPU emitters
 (``--xla_cpu_use_fusion_emitters=false``, in ``$XLA_FLAGS`` so that the suite's subprocesses

@@ -391,8 +391,7 @@ def _learn(mods: dict, steps: int):
     return success  # [evaluations, seeds]
 
 
-@pytest.mark.slow
-@pytest.mark.full_compile  # run-bound: the default level is quicker overall
+@pytest.mark.slow  # quick compile: 22 s against 28 s at the default level (2026-12-24, alone)
 def test_default_as_rs_geco_learns_grid_navigation_on_every_seed():
     # Both seeds reach 1.0 by 10,000 steps (2026-12-24; 0.8 at 5,000): 20,000 leaves margin.
     success = _learn(FULL, 20_000)
