@@ -55,6 +55,15 @@ def _compile_level(request: pytest.FixtureRequest) -> Iterator[None]:
             yield
 
 
+@pytest.fixture(autouse=True, scope="session")
+def _sb3_logs_in_the_session_folder(tmp_path_factory: pytest.TempPathFactory) -> Iterator[None]:
+    """SB3 makes a log folder per model in the system's temp folder (empty, for the stdout
+    logs our runs keep) unless ``$SB3_LOGDIR`` names one: here, the session's own."""
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv("SB3_LOGDIR", str(tmp_path_factory.mktemp("sb3")))
+        yield
+
+
 @pytest.fixture(scope="session")
 def geco_reference() -> Results:
     """:func:`tests.geco_reference.run`, at XLA's default level, once per test process (its
