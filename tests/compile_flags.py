@@ -21,7 +21,9 @@ and Ray workers compile alike): the backend's share of the suite fell from 589 t
 (``jax.monitoring`` over ``make test``, 2026-12-24), a GECO chunk program from about 6 s to
 4 s. Their floats differ in the last bits from the newer emitters', so the ``full_compile``
 tests switch the newer ones back on, program by program (:func:`full_compile`): they compile
-exactly as users' runs do.
+exactly as users' runs do. The switch wraps a JAX internal (``jax._src.compiler``), pinned by
+``constraints.txt``; ``tests/test_compile_flags.py`` checks that the option reaches the
+compile options.
 """
 
 from __future__ import annotations

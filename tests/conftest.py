@@ -12,6 +12,11 @@ import pytest
 from tests.compile_flags import full_compile, use_quick_compile
 from tests.coverage_pause import pause_coverage_while_compiling
 
+# Here, not in pytest_configure: pytest imports this file before the conftest files below
+# it, some of which start JAX's backends (jax.random.key at import), and $XLA_FLAGS is read
+# when they start.
+use_quick_compile()
+
 if TYPE_CHECKING:
     from rmgeco.experiments.programs import Programs
     from rmgeco.training.results import Results
@@ -22,15 +27,14 @@ def pytest_configure(config: pytest.Config) -> None:
     test process, xdist workers and the commands' subprocesses alike, shares one persistent
     XLA cache: a program that several tests build (the same trainer, the same study's units)
     compiles once per run of the suite. Without it, nothing is cached, as before. Programs
-    compile quickly, but for the tests marked ``full_compile`` (:mod:`tests.compile_flags`),
-    and line coverage pauses while JAX lowers and compiles (:mod:`tests.coverage_pause`)."""
+    compile quickly (set when this file is imported, below), but for the tests marked
+    ``full_compile`` (:mod:`tests.compile_flags`), and line coverage pauses while JAX lowers and compiles (:mod:`tests.coverage_pause`)."""
     config.addinivalue_line(
         "markers", "full_compile: compile at XLA's default level (tests/compile_flags.py)"
     )
     config.addinivalue_line(
         "markers", "minutes: a learning run of minutes, left out of make test (make test-minutes)"
     )
-    use_quick_compile()
     pause_coverage_while_compiling()
     if os.environ.get("RMGECO_XLA_CACHE", "off").lower() != "off":
         from rmgeco.compile_cache import enable_compile_cache
