@@ -2,6 +2,7 @@
 
 __version__ = "0.1.0"
 
+from rmgeco.envs.craft.gym_env import register_craft_env
 from rmgeco.envs.office.gym_env import register_office_env
 from rmgeco.envs.taxi.gym_env import MultiTaxiGymEnv, register_envs
 from rmgeco.envs.taxi.multi_taxi import MultiTaxi, make_env
@@ -11,6 +12,7 @@ from rmgeco.envs.taxi.vector_env import MultiTaxiVectorEnv
 
 register_envs()
 register_office_env()
+register_craft_env()
 
 __all__ = [
     "MultiTaxi",
