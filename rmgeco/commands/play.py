@@ -1,10 +1,11 @@
-"""``rmgeco play``: drive taxi 0 (``--env taxi``) on any map, or the Office agent
-(``--env office``), from the keyboard, one key per step.
+"""``rmgeco play``: drive taxi 0 (``--env taxi``) on any map, or the agent of the Office
+world (``--env office``) or of the Craft world (``--env craft``), from the keyboard, one key
+per step.
 
 Keys: arrows or w/a/s/d move; p pickup; o dropoff; space standby; e engine on; f engine off;
 r refuel; n new episode; q quit. After each key the map, the reward, the events and the return so far are shown.
-In the Office world (no reward of its own) the labels of the cell and those seen so far are
-shown instead.
+In the Office and Craft worlds (no reward of their own) the labels of the cell and those seen
+so far are shown instead.
 """
 
 from __future__ import annotations
@@ -13,11 +14,12 @@ import dataclasses
 import sys
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import jax
 
-from rmgeco.envs.office import PROPOSITIONS, make_office
+from rmgeco.envs.craft import make_craft
+from rmgeco.envs.office import make_office
 from rmgeco.envs.taxi import make_env
 from rmgeco.envs.taxi.maps import map_names
 
@@ -27,7 +29,7 @@ KEY_ACTIONS = {
     "p": "pickup", "o": "dropoff", " ": "standby", "e": "engine_on", "f": "engine_off",
     "r": "refuel",
 }  # fmt: skip
-OFFICE_KEY_ACTIONS = {
+GRID_KEY_ACTIONS = {
     "w": "up", "\x1b[A": "up", "d": "right", "\x1b[C": "right",
     "s": "down", "\x1b[B": "down", "a": "left", "\x1b[D": "left",
 }  # fmt: skip
@@ -37,8 +39,11 @@ OFFICE_KEY_ACTIONS = {
 class PlayConfig:
     """Options of an interactive session."""
 
-    env: Literal["taxi", "office"] = "taxi"
-    """World to play: Multi-Taxi, or the Office world (which reads only max_steps and seed)."""
+    env: Literal["taxi", "office", "craft"] = "taxi"
+    """World to play: Multi-Taxi, or the Office or Craft world (which read only max_steps,
+    seed and, Craft, craft_map)."""
+    craft_map: int = 1
+    """The Craft world's map (0-10), with ``--env craft``."""
     map: str = "SMALL_4X4_RMGECO"
     """Built-in map to drive on (see the list in the error for an unknown name)."""
     num_passengers: int = 1
@@ -57,15 +62,20 @@ class PlayConfig:
     """PRNG seed of the first episode."""
 
     def check_used(self) -> None:
-        """Refuse an option the chosen world would ignore (Multi-Taxi's, with the Office)."""
-        if self.env == "office":
-            taxi_only = [f for f in dataclasses.fields(self)
-                         if f.name not in ("env", "max_steps", "seed")
-                         and getattr(self, f.name) != f.default]  # fmt: skip
-            if taxi_only:
-                flags = ", ".join(f"--{f.name.replace('_', '-')}" for f in taxi_only)
-                raise ValueError(f"{flags}: Multi-Taxi's options; the Office world reads "
-                                 "only --max-steps and --seed")  # fmt: skip
+        """Refuse an option the chosen world would ignore (Multi-Taxi's with the Office or
+        Craft world, ``--craft-map`` with any other)."""
+        reads = {"taxi": None, "office": ("max_steps", "seed"),
+                 "craft": ("max_steps", "seed", "craft_map")}[self.env]  # fmt: skip
+        ignored = [f for f in dataclasses.fields(self)
+                   if f.name != "env" and getattr(self, f.name) != f.default
+                   and (f.name == "craft_map" if reads is None else f.name not in reads)]  # fmt: skip
+        if ignored:
+            flags = ", ".join(f"--{f.name.replace('_', '-')}" for f in ignored)
+            world = {"taxi": "Multi-Taxi", "office": "the Office world", "craft": "the Craft world"}
+            named = [f"--{name.replace('_', '-')}" for name in reads or ()]
+            read = f"{', '.join(named[:-1])} and {named[-1]}" if named else "the taxi options"
+            raise ValueError(f"{flags}: not read by {world[self.env]} (--env {self.env}), which "
+                             f"reads {read}")  # fmt: skip
 
 
 def action_for(key: str, names: list[str], keys: Mapping[str, str] = KEY_ACTIONS) -> int | None:
@@ -76,10 +86,10 @@ def action_for(key: str, names: list[str], keys: Mapping[str, str] = KEY_ACTIONS
 
 def play(config: PlayConfig, keys: Iterable[str], show: Callable[[str], None] = print) -> float:
     """Run a session on a stream of keys; returns the return of the last episode (0 in the
-    Office world, which pays no reward of its own)."""
+    Office and Craft worlds, which pay no reward of their own)."""
     config.check_used()
-    if config.env == "office":
-        play_office(config, keys, show)
+    if config.env in ("office", "craft"):
+        play_grid(config, keys, show)
         return 0.0
     if config.map not in map_names():
         raise ValueError(f"unknown map {config.map!r}; known maps: {', '.join(map_names())}")
@@ -125,12 +135,17 @@ def play(config: PlayConfig, keys: Iterable[str], show: Callable[[str], None] = 
     return total
 
 
-def play_office(
+def play_grid(
     config: PlayConfig, keys: Iterable[str], show: Callable[[str], None] = print
 ) -> list[str]:
-    """Drive the Office agent on a stream of keys; returns the letters seen in the last
-    episode, in order (a repeat on the same cell counted once)."""
-    env, params = make_office(max_steps=config.max_steps)
+    """Drive the Office or Craft agent (``config.env``) on a stream of keys; returns the
+    letters seen in the last episode, in order (a repeat on the same cell counted once)."""
+    world: tuple[Any, Any] = (
+        make_craft(config.craft_map, config.max_steps) if config.env == "craft"
+        else make_office(max_steps=config.max_steps)
+    )  # fmt: skip
+    env, params = world
+    letters = env.propositions()
     names, step, labels = env.action_names(), jax.jit(env.step), jax.jit(env.labels)
     key = jax.random.key(config.seed)
     _, state = env.reset(key, params)
@@ -145,7 +160,7 @@ def play_office(
             seen = []
             show(f"new episode\n{env.render(state, params)}")
             continue
-        action = action_for(pressed, names, OFFICE_KEY_ACTIONS)
+        action = action_for(pressed, names, GRID_KEY_ACTIONS)
         if action is None:
             show(f"key {pressed!r} does nothing here; keys: {keys_help}")
             continue
@@ -153,7 +168,7 @@ def play_office(
             show("episode over (truncated); n for a new one, q to quit")
             continue
         _, next_state, _, _, truncated, _ = step(key, state, action, params)
-        here = [PROPOSITIONS[i] for i, flag in enumerate(labels(next_state, params)) if flag]
+        here = [letters[i] for i, flag in enumerate(labels(next_state, params)) if flag]
         # Bumping into a wall on an object's cell is no new visit.
         if here and bool((next_state.position != state.position).any()):
             seen += here

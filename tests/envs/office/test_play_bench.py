@@ -10,7 +10,7 @@ import jax.numpy as jnp
 
 from rmgeco.bench.env_bench import ResetOnDone
 from rmgeco.cli import main
-from rmgeco.commands.play import OFFICE_KEY_ACTIONS, PlayConfig, action_for, play, play_office
+from rmgeco.commands.play import GRID_KEY_ACTIONS, PlayConfig, action_for, play, play_grid
 from rmgeco.envs.office import make_office
 
 KEYS = {0: "w", 1: "d", 2: "s", 3: "a"}
@@ -21,16 +21,16 @@ TO_OFFICE = "dss"
 
 def test_office_keys_map_to_actions():
     names = ["up", "right", "down", "left"]
-    assert [action_for(k, names, OFFICE_KEY_ACTIONS) for k in "wdsa"] == [0, 1, 2, 3]
-    assert action_for("\x1b[D", names, OFFICE_KEY_ACTIONS) == 3
-    assert action_for("p", names, OFFICE_KEY_ACTIONS) is None
+    assert [action_for(k, names, GRID_KEY_ACTIONS) for k in "wdsa"] == [0, 1, 2, 3]
+    assert action_for("\x1b[D", names, GRID_KEY_ACTIONS) == 3
+    assert action_for("p", names, GRID_KEY_ACTIONS) is None
     assert PlayConfig().env == "taxi"  # Multi-Taxi stays the default
 
 
 def test_play_office_reports_the_labels_seen():
     lines: list[str] = []
     config = PlayConfig(env="office", max_steps=100)
-    seen = play_office(config, [*TO_COFFEE, *TO_OFFICE, "x", "q", "w"], show=lines.append)
+    seen = play_grid(config, [*TO_COFFEE, *TO_OFFICE, "x", "q", "w"], show=lines.append)
     assert seen == ["f", "g"]
     assert lines[0].splitlines()[15] == "|. a A . n . . n . . d .|"
     assert "agent (3, 6), time 12, labels f" in lines[12]
@@ -58,8 +58,8 @@ def test_cli_play_office_reads_keys_from_stdin(monkeypatch, capsys):
     # Multi-Taxi's options would be ignored by the Office world: refused, naming them.
     assert main(["play", "--env", "office", "--map", "xyz", "--num-passengers", "3"]) == 2
     assert capsys.readouterr().err == (
-        "rmgeco play: error: --map, --num-passengers: Multi-Taxi's options; the Office world "
-        "reads only --max-steps and --seed\n")  # fmt: skip
+        "rmgeco play: error: --map, --num-passengers: not read by the Office world (--env "
+        "office), which reads --max-steps and --seed\n")  # fmt: skip
 
 
 def test_reset_on_done_restarts_at_the_limit():
