@@ -194,7 +194,7 @@ def test_umap_projection_when_the_extra_is_installed() -> None:
 
 
 def test_a_tabular_run_has_no_layers_to_show(tmp_path: Path) -> None:
-    contexts = get_context_space("tasks").sample("office", 2, 0, 0, 1)
+    contexts = get_context_space("tasks", "office").sample("office", 2, 0, 0, 1)
     config = TrainConfig(algo=QLearningConfig())
     setup, _, sets = make_setup(config, contexts, ("source",))
     run = TrainedRun(tmp_path, setup, contexts, sets, Params(q=None), 0, 0)

@@ -72,7 +72,7 @@ def test_the_office_crm_preset_is_the_published_protocol() -> None:
     assert study.train.context_order == "round_robin"
     assert [study.train_config(v).counterfactual for v in study.variants] == [
         False, False, True, True]  # fmt: skip
-    contexts = study.contexts()
+    (contexts,) = study.context_groups()
     tasks = sorted(c.description["task"] for c in contexts.source)
     assert tasks == ["t1", "t2", "t3", "t4"]
     rates = dict(zip([c.description["task"] for c in contexts.source],
@@ -85,7 +85,7 @@ def test_the_office_crm_preset_is_the_published_protocol() -> None:
 def test_round_robin_takes_the_contexts_in_turn() -> None:
     study = get_preset("office-crm")
     config = study.train_config("plain")
-    setup, arrays, _ = make_setup(config, study.contexts(), ("source",))
+    setup, arrays, _ = make_setup(config, study.context_groups()[0], ("source",))
     key = jax.random.key(0)
     assert int(new_episode(setup, arrays, key)[2]) == 0
     assert [int(new_episode(setup, arrays, key, jnp.int32(c))[2]) for c in range(4)] == [
@@ -95,7 +95,7 @@ def test_round_robin_takes_the_contexts_in_turn() -> None:
     assert int(kept[2]) == 2
     assert int(start_episodes(setup, arrays, going, jnp.bool_(True), key)[2]) == 3
     uniform = TrainConfig(algo=QLearningConfig())
-    setup, arrays, _ = make_setup(uniform, study.contexts(), ("source",))
+    setup, arrays, _ = make_setup(uniform, study.context_groups()[0], ("source",))
     drawn = {int(new_episode(setup, arrays, jax.random.key(i), jnp.int32(0))[2])
              for i in range(40)}  # fmt: skip
     assert drawn == {0, 1, 2, 3}

@@ -210,7 +210,7 @@ def test_rm_show_prints_the_registered_task_s_machine(registered, capsys) -> Non
 
 def test_the_registered_task_s_refusals_name_what_is_allowed(registered, capsys) -> None:
     assert main(["train", "--setting", "ends", "--context-space", "obstacles", *STEPS]) == 2
-    assert ("context space 'obstacles' does not draw 'ends' contexts; spaces of 'ends': orders"
+    assert ("unknown context space 'obstacles' for task 'ends'; allowed: orders"
             in capsys.readouterr().err)  # fmt: skip
     assert main(["train", "--setting", "ends", "--task-option", "colour=red", *STEPS]) == 2
     assert "ends: unknown option(s) ['colour']; allowed: max_steps" in capsys.readouterr().err

@@ -91,7 +91,7 @@ class TrainBenchConfig:
 
 def time_variant(config: TrainBenchConfig, name: str, algo: str = "dqn") -> dict[str, float]:
     """Compile seconds and aggregate env steps/s of one variant's training chunks."""
-    contexts = get_context_space("obstacles").sample(
+    contexts = get_context_space("obstacles", "gn").sample(
         "gn", config.num_source, 1, seed=config.seed, resolution=1
     )
     train_config = TrainConfig(

@@ -9,7 +9,7 @@ from typing import Annotated
 import tyro
 
 from rmgeco.core.contexts import ContextSet
-from rmgeco.core.registry import check_space, get_context_space, task_defaults
+from rmgeco.core.registry import get_context_space, task_defaults
 from rmgeco.core.task import parse_resolution, parse_task_options
 
 
@@ -43,9 +43,8 @@ def sample(config: ContextsSampleConfig) -> tuple[ContextSet, str]:
     """Draw, save, and return the set with a short report."""
     defaults = task_defaults(config.setting)
     space_name = config.space or defaults.context_space
-    check_space(space_name, config.setting)
     resolution = config.resolution or defaults.resolutions[-1]
-    contexts = get_context_space(space_name).sample(
+    contexts = get_context_space(space_name, config.setting).sample(
         config.setting, config.num_source, config.num_target, config.seed,
         parse_resolution(resolution), **parse_task_options(config.task_options),
     )  # fmt: skip

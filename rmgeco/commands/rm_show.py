@@ -80,7 +80,7 @@ def task_and_context(config: RMShowConfig) -> tuple[Task, Context]:
     index = config.index or 0
     if index < 0:
         raise ValueError(f"--index {index}: give 0 or more")
-    space = get_context_space(config.context_space)
+    space = get_context_space(config.context_space, setting)
     contexts = space.sample(setting, index + 1, 0, config.seed or 0, resolution,
                             **options)  # fmt: skip
     return contexts.task, contexts.source[index]

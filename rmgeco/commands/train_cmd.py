@@ -23,7 +23,7 @@ from rmgeco.algorithms import algo_preset, algo_presets
 from rmgeco.commands.algo_flag import selector
 from rmgeco.core.context_sets import load_context_set
 from rmgeco.core.contexts import ContextSet
-from rmgeco.core.registry import check_space, get_context_space, task_defaults
+from rmgeco.core.registry import get_context_space, task_defaults
 from rmgeco.core.task import parse_resolution, parse_task_options
 from rmgeco.experiments.run_folder import check_folder, check_outputs, start_folder
 from rmgeco.training.mods import mod_fields, variant_name
@@ -120,8 +120,7 @@ class TrainCommand:
         setting = self.setting or DEFAULT_SETTING
         defaults = task_defaults(setting)
         space = self.context_space or defaults.context_space
-        check_space(space, setting)
-        return get_context_space(space).sample(
+        return get_context_space(space, setting).sample(
             setting,
             DEFAULT_NUM_SOURCE if self.num_source is None else self.num_source,
             DEFAULT_NUM_TARGET if self.num_target is None else self.num_target,

@@ -37,7 +37,7 @@ class Domain:
     tasks: Mapping[str, TaskFactory]
     """Registered task names (unique over all domains) -> factories."""
     context_spaces: Mapping[str, ContextSpace]
-    """Context space names (unique over all domains) -> spaces."""
+    """Context space names (this domain's own: another may use the same) -> spaces."""
     defaults: Mapping[str, TaskDefaults] = field(default_factory=dict)
     """Per task, what the commands use when the user names nothing; a task left out gets the
     first of this domain's spaces that draws it and resolution ``1``."""

@@ -1,7 +1,8 @@
 """The one place where environments are registered: a domain per line of :data:`DOMAINS`.
 
-The training loop, experiments and commands find tasks and context spaces here, by name,
-and never import an environment package themselves. Adding an environment is one package
+The training loop, experiments and commands find tasks here by name, and a task's context
+spaces by the space's name and the task (space names are the environment's own: Office and
+Craft both have a ``tasks`` space), and never import an environment package themselves. Adding an environment is one package
 that exposes a :class:`rmgeco.core.domain.Domain` and one line below
 (``docs/new-environment.md``). Packages are imported on first use only.
 """
@@ -20,6 +21,7 @@ from rmgeco.core.task import Resolution, Task
 DOMAINS: dict[str, str] = {
     "taxi": "rmgeco.envs.taxi.domain",  # Multi-Taxi: gn, ap, pd, pdfc
     "office": "rmgeco.envs.office.domain",  # the Office domain of the RM literature
+    "craft": "rmgeco.envs.craft.domain",  # the Craft world of the RM literature
 }
 """Domain name -> the module whose ``DOMAIN`` it is."""
 _REGISTERED: dict[str, Domain] = {}
@@ -36,7 +38,7 @@ def _shipped() -> dict[str, Domain]:
 def _check_unique(found: Mapping[str, Domain]) -> None:
     seen: dict[str, str] = {}
     for domain in found.values():
-        for name in [*domain.tasks, *domain.context_spaces]:
+        for name in domain.tasks:
             if name in seen:
                 raise ValueError(f"{name!r} is registered by both {seen[name]} and {domain.name}")
             seen[name] = domain.name
@@ -50,7 +52,8 @@ def domains() -> dict[str, Domain]:
 def register(domain: Domain) -> None:
     """Add a domain of your own for this process (``docs/new-environment.md``): its tasks and
     context spaces become usable by name, e.g. in a saved context set. Registering a domain
-    of the same name again replaces it; a task or space name another domain has is refused."""
+    of the same name again replaces it; a task name another domain has is refused (space names
+are per domain)."""
     if domain.name in _shipped():
         raise ValueError(f"environment {domain.name!r} is shipped; choose another name")
     _check_unique({**domains(), domain.name: domain})
@@ -88,17 +91,18 @@ def make_task(name: str, options: Mapping[str, Any], resolution: Resolution) -> 
     return task
 
 
-def context_space_names() -> list[str]:
-    """Every registered context space name."""
-    return [name for domain in domains().values() for name in domain.context_spaces]
-
-
-def get_context_space(name: str) -> ContextSpace:
-    """The context space called ``name``; ValueError naming the allowed ones otherwise."""
-    for domain in domains().values():
-        if name in domain.context_spaces:
-            return domain.context_spaces[name]
-    raise ValueError(f"unknown context space {name!r}; allowed: {', '.join(context_space_names())}")
+def get_context_space(name: str, task: str) -> ContextSpace:
+    """The context space called ``name`` of ``task``'s environment, which must draw
+    ``task``'s contexts; ValueError naming the spaces that do otherwise."""
+    space = domain_of(task).context_spaces.get(name)
+    allowed = ", ".join(spaces_for(task)) or "none"
+    if space is None:
+        raise ValueError(f"unknown context space {name!r} for task {task!r}; allowed: "
+                         f"{allowed}")  # fmt: skip
+    if not space.supports(task):
+        raise ValueError(f"context space {name!r} does not draw {task!r} contexts; spaces "
+                         f"of {task!r}: {allowed}")  # fmt: skip
+    return space
 
 
 def task_defaults(task: str) -> TaskDefaults:
@@ -115,17 +119,9 @@ def task_defaults(task: str) -> TaskDefaults:
 
 
 def spaces_for(task: str) -> list[str]:
-    """The registered context spaces that draw ``task``'s contexts."""
-    return [name for domain in domains().values()
-            for name, space in domain.context_spaces.items() if space.supports(task)]  # fmt: skip
-
-
-def check_space(space: str, task: str) -> None:
-    """ValueError unless the context space ``space`` draws ``task``'s contexts, naming the
-    spaces that do."""
-    if not get_context_space(space).supports(task):
-        raise ValueError(f"context space {space!r} does not draw {task!r} contexts; spaces "
-                         f"of {task!r}: {', '.join(spaces_for(task))}")  # fmt: skip
+    """The context spaces of ``task``'s environment that draw ``task``'s contexts."""
+    spaces = domain_of(task).context_spaces
+    return [name for name, space in spaces.items() if space.supports(task)]
 
 
 def listing() -> str:

@@ -30,14 +30,14 @@ import tyro
 from rmgeco.algorithms.qlearning import QLearningConfig
 from rmgeco.core.contexts import ContextSet
 from rmgeco.core.registry import get_context_space
-from rmgeco.core.task import parse_resolution
+from rmgeco.core.task import parse_resolution, parse_task_options
 from rmgeco.experiments.executors import StudyProgress
 from rmgeco.experiments.store import ResultsStore
 from rmgeco.experiments.study_config import resolution_label
 from rmgeco.experiments.units import Unit, store_rows
 from rmgeco.training.mods import mod_fields, variant_name
 from rmgeco.training.runner import Runner
-from rmgeco.training.setup import make_setup
+from rmgeco.training.setup import make_grouped_setup, make_setup
 from rmgeco.training.train_config import TrainConfig
 
 PERCENTILES = (25, 50, 75)
@@ -61,9 +61,17 @@ class LearningStudy:
     context_space: str = "tasks"
     """Context space the contexts are drawn from."""
     num_contexts: int = 4
-    """Contexts trained on (office tasks: t1-t4)."""
+    """Contexts trained on (office tasks: t1-t4); with ``groups``, per group."""
     context_seed: int = 0
     """Seed of the context draw."""
+    task_options: Annotated[tuple[str, ...], tyro.conf.arg(name="task-option"),
+                            tyro.conf.UseAppendAction] = ()  # fmt: skip
+    """The task's and the space's options, each KEY=VALUE (VALUE read as JSON when it is) or
+    one JSON object; repeat the flag. The space and the task check them."""
+    groups: tuple[str, ...] = ()
+    """Context draws the seeds are split over, evenly, each one more option (KEY=VALUE, as
+    task_options): e.g. map=1 ... map=10 gives the reference's runs, each on its own map,
+    in one program. (): every seed trains on the same contexts."""
     resolution: str = "1"
     """RM resolution."""
     variants: tuple[str, ...] = ("plain", "RS", "CRM", "CRM+RS")
@@ -83,17 +91,33 @@ class LearningStudy:
             raise ValueError(f"variants {self.variants}: at least one, each once")
         for variant in names:
             self.train_config(variant)
+        parse_task_options(self.task_options)
+        for group in self.groups:
+            parse_task_options((group,))
+        if len(set(self.groups)) < len(self.groups):
+            raise ValueError(f"groups {self.groups}: each once")
+        if self.groups and self.train.num_seeds % len(self.groups):
+            raise ValueError(f"num_seeds={self.train.num_seeds}: a multiple of the "
+                             f"{len(self.groups)} groups, so each gets as many seeds")  # fmt: skip
 
     def train_config(self, variant: str) -> TrainConfig:
         """One variant's training configuration."""
         return dataclasses.replace(self.train, **mod_fields(variant))
 
-    def contexts(self) -> ContextSet:
-        """The contexts every variant trains (and is evaluated) on."""
-        return get_context_space(self.context_space).sample(
-            self.setting, self.num_contexts, 0, self.context_seed,
-            parse_resolution(self.resolution),
-        )  # fmt: skip
+    def context_groups(self) -> list[ContextSet]:
+        """The contexts the variants train (and are evaluated) on: one set per group (one
+        set in all without groups)."""
+        space = get_context_space(self.context_space, self.setting)
+        options = parse_task_options(self.task_options)
+        return [space.sample(self.setting, self.num_contexts, 0, self.context_seed,
+                             parse_resolution(self.resolution),
+                             **options, **(parse_task_options((group,)) if group else {}))
+                for group in self.groups or ("",)]  # fmt: skip
+
+    @property
+    def seeds_per_group(self) -> int:
+        """Seeds that train on each group's contexts (all of them without groups)."""
+        return self.train.num_seeds // max(len(self.groups), 1)
 
     def units(self) -> list[Unit]:
         """One unit per variant."""
@@ -101,8 +125,13 @@ class LearningStudy:
                 for v in self.variants]  # fmt: skip
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-able (what the results store hashes), the algorithm's name included."""
-        return {**dataclasses.asdict(self), "train": self.train.to_dict()}
+        """JSON-able (what the results store hashes), the algorithm's name included. Fields
+        added on 2026-12-24 are left out while unset, so older folders still resume."""
+        fields = dataclasses.asdict(self)
+        for name in ("task_options", "groups"):
+            if not fields[name]:
+                del fields[name]
+        return {**fields, "train": self.train.to_dict()}
 
 
 def optimal_rates(contexts: ContextSet) -> np.ndarray:
@@ -116,22 +145,23 @@ def optimal_rates(contexts: ContextSet) -> np.ndarray:
         steps = optimal_steps(context)
         if steps is None:
             raise ValueError(f"context {i} cannot be solved: it has no optimal rate")
-        rates.append(1.0 / steps)  # Office rewards 1, once, at the end
+        rates.append(1.0 / steps)  # the machine pays 1, once, at the end
     return np.asarray(rates)
 
 
 def score_curves(rows: Iterable[Mapping[str, Any]], rates: np.ndarray) -> dict[str, Any]:
     """``{variant: (steps [T], scores [S, T])}``: each seed's mean normalised reward per
-    step over the contexts (see the module docstring)."""
+    step over the contexts (see the module docstring). ``rates``: ``[C]``, or ``[G, C]``
+    per group (the rows' ``group`` column)."""
+    rates = np.atleast_2d(rates)
     cells: dict[str, dict[tuple[int, int], list[float]]] = defaultdict(lambda: defaultdict(list))
     for row in rows:
         if row["context_set"] != "source":
             continue
         length = max(int(row["length"]), 1)
         rate = float(row["return"]) / length if row["success"] else 0.0
-        cells[row["variant"]][(int(row["seed"]), int(row["step"]))].append(
-            rate / rates[int(row["context"])]
-        )
+        optimal = rates[int(row.get("group") or 0), int(row["context"])]
+        cells[row["variant"]][(int(row["seed"]), int(row["step"]))].append(rate / optimal)
     out = {}
     for variant, table in cells.items():
         seeds, steps = sorted({s for s, _ in table}), sorted({t for _, t in table})
@@ -167,8 +197,10 @@ def summary_markdown(study: LearningStudy, rows: Sequence[Mapping[str, Any]],
     head = " | ".join(f"p25 / p50 / p75 at {s:,}" for s in marks)
     lines = [f"# {study.name}: learning curves", "",
              f"{study.train.num_seeds} seeds, {study.train.algo.name}, {study.num_contexts} "
-             f"{study.setting} contexts ({study.context_space}), {study.train.context_order} "
-             "order; score: greedy average reward per step / the optimal policy's, mean over "
+             f"{study.setting} contexts ({study.context_space}"
+             + (f"; {study.seeds_per_group} seeds on each of {', '.join(study.groups)}"
+                if study.groups else "")
+             + f"), {study.train.context_order} order; score: greedy average reward per step / the optimal policy's, mean over "
              "contexts; percentiles over seeds.", "",
              f"| variant | first step with median >= {study.threshold} | {head} |",
              "| --- | --- |" + " --- |" * len(marks)]  # fmt: skip
@@ -187,11 +219,14 @@ def run_learning_study(
     report: Callable[[str], None] = print,
 ) -> str:  # fmt: skip
     """Run (or resume) ``study`` into ``out``; write and return its summary."""
-    contexts = study.contexts()
-    rates = optimal_rates(contexts)
+    groups = study.context_groups()
+    rates = np.stack([optimal_rates(contexts) for contexts in groups])
+    label = resolution_label(study.resolution)
+    sets = {label: groups[0].to_json()} if not study.groups else {
+        f"{label} {group}": contexts.to_json() for group, contexts in zip(study.groups, groups,
+                                                                          strict=True)}  # fmt: skip
     store = ResultsStore.open(out, study.to_dict(), seeds=list(range(study.train.num_seeds)),
-                              context_sets={resolution_label(study.resolution): contexts.to_json()},
-                              resume=resume)  # fmt: skip
+                              context_sets=sets, resume=resume)  # fmt: skip
     began = time.perf_counter()
     units = study.units()
     todo = [unit for unit in units if not store.is_done(unit.name)]
@@ -202,9 +237,16 @@ def run_learning_study(
         progress.starting(unit.name)
         started = time.perf_counter()
         config = study.train_config(unit.variant)
-        setup, arrays, eval_sets = make_setup(config, contexts, ("source",))
+        if study.groups:
+            setup, arrays, eval_sets = make_grouped_setup(config, groups)
+        else:
+            setup, arrays, eval_sets = make_setup(config, groups[0], ("source",))
         results = Runner(setup, arrays, eval_sets).run(config)
-        store.save_unit(unit.name, store_rows(unit, results, False))
+        rows = store_rows(unit, results, False)
+        if study.groups:
+            for row in rows:
+                row["group"] = int(row["seed"]) // study.seeds_per_group
+        store.save_unit(unit.name, rows)
         progress.done(unit.name, time.perf_counter() - started)
     store.write_evals()
     rows = percentile_rows(score_curves(store.read_evals(), rates), study.threshold)

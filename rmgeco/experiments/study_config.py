@@ -18,7 +18,7 @@ import tyro
 
 from rmgeco.algorithms import spec_of
 from rmgeco.config_json import config_fields
-from rmgeco.core.registry import check_space, domain_of, task_defaults
+from rmgeco.core.registry import domain_of, get_context_space, task_defaults
 from rmgeco.core.task import parse_resolution, parse_task_options
 from rmgeco.experiments.variants import canonical, parse_variant
 from rmgeco.training.train_config import TrainConfig
@@ -85,7 +85,7 @@ class ExperimentConfig:
 
     def __post_init__(self) -> None:
         domain_of(self.setting)
-        check_space(self.space_name, self.setting)
+        get_context_space(self.space_name, self.setting)
         for size in self.resolution_names:
             parse_resolution(size)
         parse_task_options(self.task_options)

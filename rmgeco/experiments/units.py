@@ -71,7 +71,7 @@ def plan(config: ExperimentConfig) -> list[Unit]:
 def context_set(config: ExperimentConfig, resolution: str, num_source: int) -> ContextSet:
     """The contexts of one source size; the targets are the same for every size and
     resolution (drawn first from the same seed)."""
-    return get_context_space(config.space_name).sample(
+    return get_context_space(config.space_name, config.setting).sample(
         config.setting, num_source, config.num_target, config.context_seed,
         parse_resolution(resolution), **config.space_options,
     )  # fmt: skip

@@ -182,7 +182,9 @@ UNBOUNDED = 2**30
 def horizon(setup: Setup, sets: Mapping[str, ContextArrays]) -> int:
     """The longest episode any set allows: the largest ``max_steps``; an error if unbounded."""
     limits = jax.vmap(setup.env.max_steps)
-    longest = max(int(np.max(np.asarray(limits(c.params)))) for c in sets.values())
+    per_seed = jax.vmap(limits)
+    longest = max(int(np.max(np.asarray((per_seed if c.per_seed else limits)(c.params))))
+                  for c in sets.values())  # fmt: skip
     if longest >= UNBOUNDED:
         raise ValueError("evaluation needs a finite max_steps in every context")
     return longest
@@ -194,7 +196,8 @@ def concatenate(sets: Mapping[str, ContextArrays]) -> tuple[ContextArrays, dict[
     names = sorted(sets)
     # Sibling tables index their own set's contexts (CRM, training only): not merged.
     parts = [sets[n].replace(siblings=None) for n in names]
-    merged = jax.tree.map(lambda *leaves: jnp.concatenate(leaves), *parts)
+    axis = 1 if parts[0].per_seed else 0  # the context axis
+    merged = jax.tree.map(lambda *leaves: jnp.concatenate(leaves, axis), *parts)
     offsets = np.cumsum([0] + [sets[n].num_contexts for n in names])
     return merged, {
         n: slice(int(a), int(b)) for n, a, b in zip(names, offsets, offsets[1:], strict=False)
@@ -219,8 +222,9 @@ class Evaluator:
         self.traces = 0
         self.max_steps = horizon(self.setup, self.sets)
         self.contexts, self.slices = concatenate(self.sets)
+        self._c = 0 if self.contexts.per_seed else None  # each seed's own contexts, or shared
         self._run = jax.jit(
-            seed_parallel(self._batch, (None, 0, 0), 0, run_seeds(self.setup.config.num_seeds))
+            seed_parallel(self._batch, (self._c, 0, 0), 0, run_seeds(self.setup.config.num_seeds))
         )
 
     def on(self, sets: Mapping[str, ContextArrays]) -> Evaluator:
@@ -243,11 +247,11 @@ class Evaluator:
     def _batch(self, contexts: ContextArrays, params: Params, keys: jax.Array) -> EvalResult:
         self.traces += 1
 
-        def one_seed(params: Params, key: jax.Array) -> EvalResult:
+        def one_seed(contexts: ContextArrays, params: Params, key: jax.Array) -> EvalResult:
             return evaluate_set(self.setup, contexts, params, key, self.episodes,
                                 self.max_steps, self.policy)  # fmt: skip
 
-        return jax.vmap(one_seed)(params, keys)
+        return jax.vmap(one_seed, (self._c, 0, 0))(contexts, params, keys)
 
 
 def eval_table(step: int, results: dict[str, EvalResult]) -> list[dict[str, Any]]:

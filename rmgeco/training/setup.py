@@ -11,6 +11,7 @@ the task (`rmgeco.core.task.Task`) does.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -35,6 +36,7 @@ from rmgeco.rm.compiled import CompiledRM, machine_sizes, make_bank
 from rmgeco.rm.graph import EDGE_SHAPED_REWARD, NODE_PROPOSITIONS, RMGraph, stack_graphs, to_graph
 from rmgeco.rm.machine import RewardMachine
 from rmgeco.rm.shaping import potentials
+from rmgeco.training.seeds import run_seeds
 from rmgeco.training.train_config import TrainConfig
 
 
@@ -55,10 +57,23 @@ class ContextArrays(struct.PyTreeNode):
     siblings: jax.Array | None = None
     """int32[C, M]: the contexts sharing each context's env params (CRM's tasks of one
     world, :func:`siblings`); None without CRM."""
+    per_seed: bool = struct.field(pytree_node=False, default=False)
+    """Every leaf has a leading seed axis before the context axis: each seed runs its own
+    contexts (:func:`per_seed_contexts`), e.g. the reference's runs, one map each."""
 
     @property
     def num_contexts(self) -> int:
-        return int(self.potentials.shape[0])
+        """Contexts of the set (of each seed's, with ``per_seed``)."""
+        return int(self.potentials.shape[-2])
+
+
+def per_seed_contexts(groups: Sequence[ContextArrays], seeds: Sequence[int]) -> ContextArrays:
+    """Each seed's own contexts: seed ``i`` runs ``groups[seeds[i]]`` (padded alike)."""
+    if any(g.per_seed for g in groups) or not all(same_shapes(g, groups[0]) for g in groups):
+        raise ValueError("per_seed_contexts: groups of shared contexts, padded alike")
+    stacked = jax.tree.map(lambda *leaves: jnp.stack(leaves), *groups)
+    index = jnp.asarray(seeds, jnp.int32)
+    return jax.tree.map(lambda leaf: leaf[index], stacked).replace(per_seed=True)
 
 
 @dataclass(frozen=True, eq=False)
@@ -252,6 +267,29 @@ def make_setup(
         encoder=make_encoder(config), num_rm_states=num_rm_states,
     )  # fmt: skip
     return setup, arrays["source"], {n: arrays[n] for n in names}
+
+
+def make_grouped_setup(
+    config: TrainConfig, groups: Sequence[ContextSet]
+) -> tuple[Setup, ContextArrays, dict[str, ContextArrays]]:
+    """:func:`make_setup` for seeds split evenly over context sets of one task and shapes:
+    seed ``i`` trains and is evaluated on ``groups[i // (num_seeds / len(groups))]``'s
+    source contexts (:attr:`ContextArrays.per_seed`), e.g. the reference's runs, each on one
+    map. The padding seeds of a device split (`rmgeco.training.seeds`) run the last group."""
+    per_group, left = divmod(config.num_seeds, len(groups))
+    if not groups or left or per_group < 1:
+        raise ValueError(f"num_seeds={config.num_seeds}: a multiple of the {len(groups)} "
+                         "context groups")  # fmt: skip
+    machines = [{"source": g.machines("source")} for g in groups]  # type: ignore[arg-type]
+    shapes = functools.reduce(Shapes.union, (run_shapes(config, m) for m in machines))
+    built = [make_setup(config, g, ("source",), shapes) for g in groups]
+    setup, first, _ = built[0]
+    if any(b[0].task.name != setup.task.name or not same_shapes(b[1], first) for b in built):
+        raise ValueError("context groups of one task whose sets pad alike (as many contexts, "
+                         "machines of as many states)")  # fmt: skip
+    owner = [min(i // per_group, len(groups) - 1) for i in range(run_seeds(config.num_seeds))]
+    contexts = per_seed_contexts([b[1] for b in built], owner)
+    return setup, contexts, {"source": contexts}
 
 
 def check_observations(config: TrainConfig, task: Task) -> None:

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import collections
 import copy
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -289,16 +290,18 @@ class Trainer:
         self.traces: collections.Counter[str] = collections.Counter()
         unroll_threefry_on_cpu()  # same bits, no rolled loop (rmgeco.prng_cpu)
         config = self.setup.config
-        shape = jax.eval_shape(lambda k: init_state(self.setup, self.contexts, k),
-                               jax.random.key(0))  # fmt: skip
+        # Contexts shared by the seeds (axis None), or each seed's own (ContextArrays.per_seed).
+        self._c = c = 0 if self.contexts.per_seed else None
+        one = take(self.contexts, 0) if self.contexts.per_seed else self.contexts
+        shape = jax.eval_shape(lambda k: init_state(self.setup, one, k), jax.random.key(0))
         axes = self._axes = state_axes(shape)
         self.devices = jax.local_device_count()
         self.sharded = self.devices > 1
         self.num_run_seeds = run_seeds(config.num_seeds)
-        init = seed_parallel(self._init_batch, (None, 0, None), axes, self.num_run_seeds)
-        chunk = seed_parallel(self._chunk_batch, (None, axes), (axes, 0), self.num_run_seeds)
+        init = seed_parallel(self._init_batch, (c, 0, None), axes, self.num_run_seeds)
+        chunk = seed_parallel(self._chunk_batch, (c, axes), (axes, 0), self.num_run_seeds)
         self._init = jax.jit(init)
-        refresh = seed_parallel(self._refresh_batch, (None, axes), axes, self.num_run_seeds)
+        refresh = seed_parallel(self._refresh_batch, (c, axes), axes, self.num_run_seeds)
         self._refresh = jax.jit(refresh)
         self._chunk = jax.jit(chunk, donate_argnums=1)
 
@@ -331,12 +334,12 @@ class Trainer:
 
     def _refresh_batch(self, contexts: ContextArrays, state: TrainState) -> TrainState:
         algorithm = self.setup.algorithm
-        encode = jax.vmap(lambda p: encode_bank(self.setup, contexts.graphs, p))
-        state = state.replace(embeddings=encode(algorithm.params(state.agent).embed))
+        encode = jax.vmap(lambda c, p: encode_bank(self.setup, c.graphs, p), (self._c, 0))
+        state = state.replace(embeddings=encode(contexts, algorithm.params(state.agent).embed))
         target = algorithm.target_params(state.agent)
         if target is None:
             return state
-        return state.replace(target_embeddings=encode(target.embed))
+        return state.replace(target_embeddings=encode(contexts, target.embed))
 
     def chunk(self, state: TrainState) -> tuple[TrainState, ChunkStats]:
         """``eval_interval`` more steps of every seed; ``state`` is donated (consumed)."""
@@ -344,23 +347,28 @@ class Trainer:
 
     def _init_batch(self, contexts: ContextArrays, keys: jax.Array, embed: Any) -> TrainState:
         self.traces["init"] += 1
-        init = lambda key: init_state(self.setup, contexts, key, embed)  # noqa: E731
-        return jax.vmap(init, out_axes=self._axes)(keys)
+        init = lambda c, key: init_state(self.setup, c, key, embed)  # noqa: E731
+        return jax.vmap(init, (self._c, 0), self._axes)(contexts, keys)
 
     def _chunk_batch(self, contexts: ContextArrays, state: TrainState):
         self.traces["chunk"] += 1
-        setup, axes, algorithm = self.setup, state_axes(state), self.setup.algorithm
-        acting = jax.vmap(lambda s, st: env_step(setup, contexts, s, st), (axes, 0),
-                          (axes, 0, 0, 0))  # fmt: skip
-        start = over_envs(setup, lambda e, d, k: start_episodes(setup, contexts, e, d, k))
-        starting = jax.vmap(lambda e, d, k: start(e, d, env_keys(setup, k)))
-        updating = jax.vmap(lambda s, st: learn(setup, contexts, s, st), (axes, 0), (axes, 0))
+        setup, axes, algorithm, c = self.setup, state_axes(state), self.setup.algorithm, self._c
+        acting = functools.partial(jax.vmap(lambda cs, s, st: env_step(setup, cs, s, st),
+                                            (c, axes, 0), (axes, 0, 0, 0)), contexts)  # fmt: skip
+
+        def start(cs: ContextArrays, going: Any, done: jax.Array, key: jax.Array) -> Any:
+            one_env = lambda e, d, k: start_episodes(setup, cs, e, d, k)  # noqa: E731
+            return over_envs(setup, one_env)(going, done, env_keys(setup, key))
+
+        starting = functools.partial(jax.vmap(start, (c, 0, 0, 0)), contexts)
+        updating = functools.partial(jax.vmap(lambda cs, s, st: learn(setup, cs, s, st),
+                                              (c, axes, 0), (axes, 0)), contexts)  # fmt: skip
 
         def refresh(state: TrainState) -> TrainState:
-            target = jax.vmap(lambda p: encode_bank(setup, contexts.graphs, p))
+            target = jax.vmap(lambda cs, p: encode_bank(setup, cs.graphs, p), (c, 0))
             params = algorithm.target_params(state.agent)
             assert params is not None  # only called when the algorithm has a target
-            return state.replace(target_embeddings=target(params.embed))
+            return state.replace(target_embeddings=target(contexts, params.embed))
 
         def learning(state: TrainState, stats: ChunkStats) -> tuple[TrainState, ChunkStats]:
             state, stats = updating(state, stats)

@@ -22,7 +22,7 @@ from rmgeco.core.registry import get_context_space
 
 @functools.cache
 def _valid(space: str, setting: str) -> str:
-    return get_context_space(space).sample(setting, 1, 1, seed=0).to_json()
+    return get_context_space(space, setting).sample(setting, 1, 1, seed=0).to_json()
 
 
 def _tree(space: str = "fixed-entities", setting: str = "pd") -> dict[str, Any]:
@@ -216,7 +216,7 @@ def test_a_file_written_with_the_old_resolution_key_loads_as_the_same_set() -> N
 )
 def test_a_saved_file_edited_by_hand_is_refused(tmp_path: Path, key: str, value: Any) -> None:
     path = tmp_path / "x.json"
-    get_context_space("fixed-entities").sample("pd", 1, 1, seed=0).save(path)
+    get_context_space("fixed-entities", "pd").sample("pd", 1, 1, seed=0).save(path)
     assert load_context_set(path).setting == "pd"  # as written, it loads
     data = json.loads(path.read_text())
     data[key] = value

@@ -42,7 +42,7 @@ json_values = st.recursive(
 @functools.cache
 def valid_text(index: int) -> str:
     space, setting = SETS[index]
-    return get_context_space(space).sample(setting, 1, 1, seed=0).to_json()
+    return get_context_space(space, setting).sample(setting, 1, 1, seed=0).to_json()
 
 
 def _loads_or_refuses(text: str | bytes) -> None:
@@ -127,7 +127,7 @@ def test_sampled_sets_round_trip_exactly(where, seed: int, num_source: int, num_
     space, setting = where
     if space == "tasks":
         num_source, num_target = min(num_source, 2), min(num_target, 2)
-    text = get_context_space(space).sample(setting, num_source, num_target, seed=seed).to_json()
+    text = get_context_space(space, setting).sample(setting, num_source, num_target, seed=seed).to_json()
     loaded = context_set_from_json(text)
     assert loaded.to_json() == text
     assert context_set_from_json(loaded.to_json()).to_json() == text

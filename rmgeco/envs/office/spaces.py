@@ -13,21 +13,13 @@ Both take the Office task's options (``max_steps``; ``objects`` for ``tasks``) a
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
-from rmgeco.core.context_sets import make_set
-from rmgeco.core.contexts import ContextSet
-from rmgeco.core.sampling import (
-    Candidates,
-    Description,
-    check_request,
-    draw_distinct,
-    max_draws,
-)
-from rmgeco.core.task import Resolution
+from rmgeco.core.sampling import Candidates, Description
+from rmgeco.core.task import Resolution, Task
+from rmgeco.envs.drawn_space import DrawnKeySpace
 from rmgeco.envs.office.grid import DEFAULT_OBJECTS, HEIGHT, START, WIDTH
 from rmgeco.envs.office.task import TASKS, OfficeTask, office_task, optimal_steps
 
@@ -42,44 +34,13 @@ def _free_cells() -> list[tuple[int, int]]:
 
 
 @dataclass(frozen=True)
-class _OfficeSpace:
-    """What both spaces share: the checks, the options, the seeded distinct draw."""
+class _OfficeSpace(DrawnKeySpace):
+    """What both spaces share: the Office task and its ``max_steps``."""
 
-    name: str
-    summary: str
-    drawn: str
-    """The description key the space draws (refused as an option)."""
+    setting: str = "office"
 
-    def supports(self, setting: str) -> bool:
-        return setting == "office"
-
-    def sample(
-        self, setting: str, num_source: int, num_target: int = 1, seed: int = 0,
-        resolution: Resolution = 1, **options: Any,
-    ) -> ContextSet:  # fmt: skip
-        """Draw the targets, then the sources, distinct, from ``seed`` (module docstring)."""
-        if setting != "office":
-            raise ValueError(f"{self.name}: draws Office contexts; setting {setting!r}, "
-                             "allowed: office")  # fmt: skip
-        check_request(num_source, num_target, seed)
-        if self.drawn in options:
-            raise ValueError(f"{self.name}: option {self.drawn!r} is what this space draws; "
-                             "leave it out")  # fmt: skip
-        recorded, needed = dict(options), num_source + num_target
-        draws = max_draws(options.pop("max_draws", None), needed)
-        options = self.defaults() | options
-        task = office_task(options, resolution)  # names a bad option before drawing
-        candidates = self.candidates(task, int(options.get("max_steps", 1000)))
-        found = draw_distinct(np.random.default_rng(seed), candidates, needed, draws, self.name)
-        return make_set(self.name, setting, resolution, int(seed), recorded, options,
-                        found[num_target:], found[:num_target])  # fmt: skip
-
-    def defaults(self) -> dict[str, Any]:
-        """Task options the space sets unless given."""
-        return {}
-
-    def candidates(self, task: OfficeTask, max_steps: int) -> Candidates:
-        raise NotImplementedError
+    def make_task(self, options: Mapping[str, Any], resolution: Resolution) -> OfficeTask:
+        return office_task(options, resolution)
 
 
 @dataclass(frozen=True)
@@ -90,7 +51,9 @@ class OfficeTasksSpace(_OfficeSpace):
     summary: str = "Office: which of t1-t4 the agent must do; the map is fixed"
     drawn: str = "task"
 
-    def candidates(self, task: OfficeTask, max_steps: int) -> Candidates:
+    def candidates(
+        self, task: Task, options: Mapping[str, Any], own: Mapping[str, Any]
+    ) -> Candidates:
         return Candidates(draw=lambda rng: {"task": str(rng.choice(TASKS))},
                           valid=lambda _: True, count=len(TASKS), what="Office tasks t1-t4")  # fmt: skip
 
@@ -106,8 +69,10 @@ class OfficeObjectsSpace(_OfficeSpace):
     def defaults(self) -> dict[str, Any]:
         return {"task": "t3"}
 
-    def candidates(self, task: OfficeTask, max_steps: int) -> Candidates:
-        free = _free_cells()
+    def candidates(
+        self, task: Task, options: Mapping[str, Any], own: Mapping[str, Any]
+    ) -> Candidates:
+        free, max_steps = _free_cells(), int(options.get("max_steps", 1000))
 
         def draw(rng: np.random.Generator) -> Description:
             cells = [list(free[i]) for i in rng.choice(len(free), size=len(DRAWN), replace=False)]

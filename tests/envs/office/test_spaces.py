@@ -13,7 +13,7 @@ from rmgeco.envs.office.task import optimal_steps
 
 
 def test_tasks_draws_distinct_tasks_targets_first():
-    space = get_context_space("tasks")
+    space = get_context_space("tasks", "office")
     contexts = space.sample("office", 3, 1, seed=0)
     names = [c.description["task"] for c in (*contexts.target, *contexts.source)]
     assert sorted(names) == ["t1", "t2", "t3", "t4"]
@@ -30,7 +30,7 @@ def test_tasks_draws_distinct_tasks_targets_first():
 
 
 def test_objects_draws_feasible_maps_with_fixed_marks_and_plants():
-    contexts = get_context_space("objects").sample("office", 5, 1, seed=3, max_steps=200)
+    contexts = get_context_space("objects", "office").sample("office", 5, 1, seed=3, max_steps=200)
     everything = (*contexts.source, *contexts.target)
     grids = [np.asarray(c.params.object_grid) for c in everything]
     assert len({g.tobytes() for g in grids}) == 6
@@ -47,7 +47,7 @@ def test_objects_draws_feasible_maps_with_fixed_marks_and_plants():
 
 
 def test_office_sets_round_trip_through_json(tmp_path):
-    contexts = get_context_space("objects").sample("office", 2, 1, seed=1, task="t1")
+    contexts = get_context_space("objects", "office").sample("office", 2, 1, seed=1, task="t1")
     contexts.save(tmp_path / "contexts.json")
     loaded = load_context_set(tmp_path / "contexts.json")
     assert loaded.to_json() == contexts.to_json()
@@ -58,9 +58,9 @@ def test_office_sets_round_trip_through_json(tmp_path):
 
 def test_spaces_refuse_what_they_draw_and_other_tasks():
     with pytest.raises(ValueError, match="option 'task' is what this space draws"):
-        get_context_space("tasks").sample("office", 1, 1, task="t2")
+        get_context_space("tasks", "office").sample("office", 1, 1, task="t2")
     with pytest.raises(ValueError, match="option 'objects' is what this space draws"):
-        get_context_space("objects").sample("office", 1, 1, objects={})
+        get_context_space("objects", "office").sample("office", 1, 1, objects={})
     with pytest.raises(ValueError, match="setting 'gn', allowed: office"):
-        get_context_space("objects").sample("gn", 1, 1)
-    assert not get_context_space("obstacles").supports("office")
+        get_context_space("objects", "office").sample("gn", 1, 1)
+    assert not get_context_space("obstacles", "gn").supports("office")
