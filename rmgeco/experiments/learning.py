@@ -49,6 +49,12 @@ OFFICE_PROTOCOL = TrainConfig(
 hyperparameters, tasks in turn, 1e5 steps, 60 seeds; one greedy episode per evaluation (the
 env and its start are deterministic)."""
 
+CRAFT_PROTOCOL = dataclasses.replace(OFFICE_PROTOCOL, total_steps=2_000_000, eval_interval=10_000)
+"""The published Craft protocol (``reference/craft-water-hrm-facts.md``): Office's learner,
+2e6 steps, read every 10,000; 60 runs, 6 on each of maps 1-10 (:data:`CRAFT_MAPS`)."""
+CRAFT_MAPS = tuple(f"map={i}" for i in range(1, 11))
+"""The published Craft runs' maps, as :attr:`LearningStudy.groups`."""
+
 
 @dataclass(frozen=True)
 class LearningStudy:

@@ -18,7 +18,7 @@ import dataclasses
 from typing import Any
 
 from rmgeco.algorithms.dqn import OFFICE
-from rmgeco.experiments.learning import LearningStudy
+from rmgeco.experiments.learning import CRAFT_MAPS, CRAFT_PROTOCOL, LearningStudy
 from rmgeco.experiments.study_config import ExperimentConfig
 from rmgeco.experiments.units import plan
 from rmgeco.training.train_config import TrainConfig
@@ -120,6 +120,11 @@ PRESETS: dict[str, Study] = {
         train=TrainConfig(num_seeds=2, total_steps=1_000, eval_interval=500, eval_episodes=2),
     ),
     "office-crm": LearningStudy(),
+    "craft": LearningStudy(name="craft", setting="craft", context_space="tasks",
+                           num_contexts=10, groups=CRAFT_MAPS, train=CRAFT_PROTOCOL),
+    "craft-single": LearningStudy(name="craft-single", setting="craft", context_space="tasks",
+                                  num_contexts=1, task_options=('tasks=["t10"]',),
+                                  groups=CRAFT_MAPS, train=CRAFT_PROTOCOL),
 }
 """The presets by name (see ``docs/experiments.md`` for what each reproduces)."""
 
@@ -144,6 +149,10 @@ ABOUT: dict[str, tuple[str, str]] = {
     "smoke": ("seconds per run, for the tests: 2 seeds, 1,000 steps", "2.4 min, compiling"),
     "office-crm": ("the reward-machine literature's Office protocol: Q-learning plain / RS / CRM "
                    "/ CRM+RS, 60 seeds, no transfer", "0.5 min"),
+    "craft": ("the reward-machine literature's Craft protocol: t1-t10 in turn, 6 runs on each "
+              "of maps 1-10, Q-learning plain / RS / CRM / CRM+RS", "TBD"),
+    "craft-single": ("the Craft protocol's single task: t10 alone, 6 runs on each of maps "
+                     "1-10", "TBD"),
 }  # fmt: skip
 """Per preset, what it runs and its wall time in full on the project's 2-core CPU
 (measured 2026-12-17 or before, a cold compile cache; ``docs/experiments.md``, where the
@@ -163,9 +172,10 @@ def preset_listing() -> str:
 def quick(config: Study) -> Study:
     """A minutes-long version of ``config`` (see the module docstring)."""
     if isinstance(config, LearningStudy):
-        return dataclasses.replace(config, train=dataclasses.replace(
-            config.train, num_seeds=min(config.train.num_seeds, 8),
-            total_steps=min(config.train.total_steps, 20_000)))  # fmt: skip
+        groups = config.groups[:2]  # and 4 seeds each
+        seeds = min(config.train.num_seeds, 8) if not groups else 4 * len(groups)
+        return dataclasses.replace(config, groups=groups, train=dataclasses.replace(
+            config.train, num_seeds=seeds, total_steps=min(config.train.total_steps, 20_000)))  # fmt: skip
     sizes = sorted(set(config.source_sizes))
     resolutions = config.resolution_names
     train = config.train

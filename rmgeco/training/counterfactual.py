@@ -18,7 +18,7 @@ import jax
 import jax.numpy as jnp
 
 from rmgeco.algorithms.replay_buffer import Transition
-from rmgeco.rm.compiled import RMBank, bank_step
+from rmgeco.rm.compiled import step_all
 from rmgeco.training.setup import ContextArrays, Setup
 
 __all__ = ["counterfactuals"]
@@ -38,8 +38,9 @@ def counterfactuals(
     group = contexts.siblings[context]  # [M]
     rm_id = jnp.repeat(jnp.maximum(group, 0), num_states)  # [K]
     u = jnp.tile(jnp.arange(num_states, dtype=jnp.int32), group.shape[0])
-    bank = RMBank(compiled=contexts.rm, machines=())
-    u_next, rm_reward, rm_done = jax.vmap(lambda m, s: bank_step(bank, m, s, label))(rm_id, u)
+    machines = jax.tree.map(lambda leaf: leaf[jnp.maximum(group, 0)], contexts.rm)  # [M, U]
+    stepped = jax.vmap(step_all, (0, None))(machines, label)
+    u_next, rm_reward, rm_done = (jnp.reshape(x, (-1,)) for x in stepped)
     real_state = u < contexts.rm.num_states[rm_id]
     valid = jnp.repeat(group >= 0, num_states) & real_state & ~contexts.rm.terminal[rm_id, u]
     phi = contexts.potentials
