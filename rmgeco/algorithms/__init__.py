@@ -20,6 +20,7 @@ ALGORITHMS: dict[str, str] = {
     "dqn": "rmgeco.algorithms.dqn",  # DQN; presets dqn-paper, dqn-office
     "qlearning": "rmgeco.algorithms.qlearning",  # tabular Q-learning
     "pqn": "rmgeco.algorithms.pqn",  # PQN
+    "hrm": "rmgeco.algorithms.hrm",  # tabular HRM: options over the RM's edges
 }
 """Algorithm name -> the module whose ``ALGORITHM`` registers it."""
 _REGISTERED: dict[str, AlgorithmSpec] = {}

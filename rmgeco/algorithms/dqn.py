@@ -336,8 +336,9 @@ class DQN:
     def act(
         self, key: jax.Array, agent: DQNAgent, network: nn.Module, inputs: Inputs,
         step: jax.Array,
-    ) -> jax.Array:  # fmt: skip
-        return q_functions.act(key, agent.learner.params, network, inputs, step, self.config)
+    ) -> tuple[jax.Array, DQNAgent]:  # fmt: skip
+        return q_functions.act(key, agent.learner.params, network, inputs, step,
+                               self.config), agent  # fmt: skip
 
     def observe(self, agent: DQNAgent, experience: Transition) -> DQNAgent:
         extras = dict(experience.extras or {})

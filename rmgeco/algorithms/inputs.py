@@ -18,6 +18,9 @@ class Inputs(struct.PyTreeNode):
     embedding: jax.Array | None = None
     rm_id: jax.Array | None = None
     rm_state: jax.Array | None = None
+    rm_edges: jax.Array | None = None
+    """int32[..., E]: where each edge slot out of the current RM state leads, -1 where the
+    slot holds no edge or a self-loop (for algorithms with ``Supports.options``: HRM)."""
 
 
 class Params(struct.PyTreeNode):

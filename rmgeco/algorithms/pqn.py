@@ -175,8 +175,8 @@ class PQN:
     def act(
         self, key: jax.Array, agent: PQNAgent, network: nn.Module, inputs: Inputs,
         step: jax.Array,
-    ) -> jax.Array:  # fmt: skip
-        return q_functions.act(key, agent.params, network, inputs, step, self.config)
+    ) -> tuple[jax.Array, PQNAgent]:  # fmt: skip
+        return q_functions.act(key, agent.params, network, inputs, step, self.config), agent
 
     def observe(self, agent: PQNAgent, experience: Transition) -> PQNAgent:
         rollout = jax.tree.map(

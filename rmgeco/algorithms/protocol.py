@@ -55,6 +55,8 @@ class NetworkSpec:
     observation: Any = None
     """One step's observation as shapes and dtypes (:func:`rmgeco.core.observation_spec`),
     for a network to check that it reads it; None where unknown."""
+    num_rm_edges: int = 1
+    """Edge slots per RM state after padding (:attr:`Inputs.rm_edges`' width)."""
 
 
 Featurize = Callable[..., tuple[Inputs, Inputs]]
@@ -93,8 +95,10 @@ class Algorithm(Protocol):
 
     def act(
         self, key: jax.Array, agent: Any, network: nn.Module, inputs: Inputs, step: jax.Array
-    ) -> jax.Array:
-        """Exploring int32 action(s) for ``inputs`` after ``step`` env steps of the seed."""
+    ) -> tuple[jax.Array, Any]:
+        """Exploring int32 action(s) for ``inputs`` after ``step`` env steps of the seed, and
+        the agent: one that remembers what it chose (HRM's running option) returns it
+        updated, the others unchanged; :meth:`observe` follows with the step's experience."""
         ...
 
     def observe(self, agent: Any, experience: Transition) -> Any:
@@ -168,6 +172,9 @@ class Supports:
     """It reads AS's vector; False: it already indexes the RM state (a table)."""
     discrete_observations_only: bool = False
     """It needs an environment that declares ``observation_sizes`` (a table)."""
+    options: bool = False
+    """It learns options over the RM's edges (HRM): it needs the counterfactual batch every
+    step (with or without CRM) and reads :attr:`Inputs.rm_edges`."""
     decaying_epsilon: bool = True
     """Its config has ``epsilon_start`` / ``epsilon_end``, so a transfer can go on exploring
     at the end value (``ExperimentConfig.restart_epsilon=False``)."""

@@ -88,6 +88,26 @@ def observation_index(sizes: tuple[int, ...], obs: jax.Array) -> jax.Array:
     return index
 
 
+def epsilon_greedy(
+    key: jax.Array, q: jax.Array, epsilon: float, allowed: jax.Array | None = None
+) -> jax.Array:
+    """int32 choices ``[...]`` from values ``q [..., N]``: with probability ``epsilon`` a
+    uniform one, else a maximising one, ties broken uniformly (the optimistic initial values
+    make many tie early); ``allowed`` (bool, like ``q``) limits both to some entries."""
+    explore_key, action_key, tie_key = jax.random.split(key, 3)
+    if allowed is not None:
+        q = jnp.where(allowed, q, -jnp.inf)
+    noise = jax.random.uniform(tie_key, q.shape)
+    best = jnp.argmax(jnp.where(q == q.max(-1, keepdims=True), noise, -1.0), -1)
+    if allowed is None:
+        random_choice = jax.random.randint(action_key, q.shape[:-1], 0, q.shape[-1])
+    else:
+        uniform = jax.random.uniform(action_key, q.shape)
+        random_choice = jnp.argmax(jnp.where(allowed, uniform, -1.0), -1)
+    explore = jax.random.uniform(explore_key, q.shape[:-1]) < epsilon
+    return jnp.where(explore, random_choice, best).astype(jnp.int32)
+
+
 class QLearningAgent(struct.PyTreeNode):
     """One seed's table and the latest step's experience (a ``[K]`` batch)."""
 
@@ -130,15 +150,9 @@ class QLearning:
     def act(
         self, key: jax.Array, agent: QLearningAgent, network: nn.Module, inputs: Inputs,
         step: jax.Array,
-    ) -> jax.Array:  # fmt: skip
+    ) -> tuple[jax.Array, QLearningAgent]:  # fmt: skip
         q = self._q(network, agent.params, inputs)
-        explore_key, action_key, tie_key = jax.random.split(key, 3)
-        # Uniform among the maximising actions.
-        noise = jax.random.uniform(tie_key, q.shape)
-        best = jnp.argmax(jnp.where(q == q.max(-1, keepdims=True), noise, -1.0), -1)
-        random_action = jax.random.randint(action_key, q.shape[:-1], 0, q.shape[-1])
-        explore = jax.random.uniform(explore_key, q.shape[:-1]) < self.config.epsilon
-        return jnp.where(explore, random_action, best).astype(jnp.int32)
+        return epsilon_greedy(key, q, self.config.epsilon), agent
 
     def observe(self, agent: QLearningAgent, experience: Transition) -> QLearningAgent:
         extras = dict(experience.extras or {})

@@ -54,6 +54,9 @@ CRAFT_PROTOCOL = dataclasses.replace(OFFICE_PROTOCOL, total_steps=2_000_000, eva
 2e6 steps, read every 10,000; 60 runs, 6 on each of maps 1-10 (:data:`CRAFT_MAPS`)."""
 CRAFT_MAPS = tuple(f"map={i}" for i in range(1, 11))
 """The published Craft runs' maps, as :attr:`LearningStudy.groups`."""
+CRAFT_VARIANTS = ("plain", "RS", "CRM", "RS+CRM", "HRM", "RS+HRM")
+"""What the reference runs on Craft (``scripts/run_craft.sh``): Q-learning plain, with RS,
+with CRM and with both; HRM plain and with RS."""
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,7 @@ import dataclasses
 from typing import Any
 
 from rmgeco.algorithms.dqn import OFFICE
-from rmgeco.experiments.learning import CRAFT_MAPS, CRAFT_PROTOCOL, LearningStudy
+from rmgeco.experiments.learning import CRAFT_MAPS, CRAFT_PROTOCOL, CRAFT_VARIANTS, LearningStudy
 from rmgeco.experiments.study_config import ExperimentConfig
 from rmgeco.experiments.units import plan
 from rmgeco.training.train_config import TrainConfig
@@ -121,10 +121,12 @@ PRESETS: dict[str, Study] = {
     ),
     "office-crm": LearningStudy(),
     "craft": LearningStudy(name="craft", setting="craft", context_space="tasks",
-                           num_contexts=10, groups=CRAFT_MAPS, train=CRAFT_PROTOCOL),
+                           num_contexts=10, groups=CRAFT_MAPS, variants=CRAFT_VARIANTS,
+                           train=CRAFT_PROTOCOL),
     "craft-single": LearningStudy(name="craft-single", setting="craft", context_space="tasks",
                                   num_contexts=1, task_options=('tasks=["t10"]',),
-                                  groups=CRAFT_MAPS, train=CRAFT_PROTOCOL),
+                                  groups=CRAFT_MAPS, variants=CRAFT_VARIANTS,
+                                  train=CRAFT_PROTOCOL),
 }
 """The presets by name (see ``docs/experiments.md`` for what each reproduces)."""
 
@@ -150,7 +152,7 @@ ABOUT: dict[str, tuple[str, str]] = {
     "office-crm": ("the reward-machine literature's Office protocol: Q-learning plain / RS / CRM "
                    "/ CRM+RS, 60 seeds, no transfer", "0.5 min"),
     "craft": ("the reward-machine literature's Craft protocol: t1-t10 in turn, 6 runs on each "
-              "of maps 1-10, Q-learning plain / RS / CRM / CRM+RS", "TBD"),
+              "of maps 1-10, Q-learning plain / RS / CRM / RS+CRM, HRM / RS+HRM", "TBD"),
     "craft-single": ("the Craft protocol's single task: t10 alone, 6 runs on each of maps "
                      "1-10", "TBD"),
 }  # fmt: skip
@@ -172,10 +174,15 @@ def preset_listing() -> str:
 def quick(config: Study) -> Study:
     """A minutes-long version of ``config`` (see the module docstring)."""
     if isinstance(config, LearningStudy):
-        groups = config.groups[:2]  # and 4 seeds each
-        seeds = min(config.train.num_seeds, 8) if not groups else 4 * len(groups)
-        return dataclasses.replace(config, groups=groups, train=dataclasses.replace(
-            config.train, num_seeds=seeds, total_steps=min(config.train.total_steps, 20_000)))  # fmt: skip
+        train = config.train
+        if not config.groups:
+            return dataclasses.replace(config, train=dataclasses.replace(
+                train, num_seeds=min(train.num_seeds, 8),
+                total_steps=min(train.total_steps, 20_000)))  # fmt: skip
+        # Runs over several maps (Craft): two maps, 4 seeds each, a quarter of the steps
+        # (their tasks take hundreds of thousands of steps to learn).
+        return dataclasses.replace(config, groups=config.groups[:2], train=dataclasses.replace(
+            train, num_seeds=8, total_steps=train.total_steps // 4))  # fmt: skip
     sizes = sorted(set(config.source_sizes))
     resolutions = config.resolution_names
     train = config.train

@@ -156,25 +156,6 @@ def _step(
     return u_next, reward, done, matched
 
 
-def step_all(
-    compiled: CompiledRM, props: jax.Array
-) -> tuple[jax.Array, jax.Array, jax.Array]:
-    """:func:`step` from every state at once, ``(u_next, reward, done)`` each ``[U]``: one
-    label's step of the whole machine, dense over its states (CRM's counterfactuals), with
-    no gather per state."""
-    props = jnp.asarray(props).astype(bool)
-    holds = compiled.edge_valid & _holds(
-        compiled.term_pos, compiled.term_neg, compiled.term_valid, props
-    )
-    first = jnp.argmax(holds, axis=-1)[:, None]  # the first edge that holds, per state
-    matched = jnp.any(holds, axis=-1) & ~compiled.terminal
-    u = jnp.arange(holds.shape[0], dtype=jnp.int32)
-    u_next = jnp.where(matched, jnp.take_along_axis(compiled.target, first, -1)[:, 0], u)
-    reward = jnp.where(matched, jnp.take_along_axis(compiled.reward, first, -1)[:, 0],
-                       jnp.float32(0))  # fmt: skip
-    return u_next, reward, compiled.terminal[u_next]
-
-
 def step_with_match(
     compiled: CompiledRM, u: jax.Array | int, props: jax.Array
 ) -> tuple[jax.Array, jax.Array, jax.Array, jax.Array]:

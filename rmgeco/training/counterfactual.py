@@ -4,9 +4,9 @@ After a real step ``(s, a, s')`` with the label ``L(s')``, every reward machine 
 of the context's machine (and of every context that shares the context's world, i.e. its
 env params: the tasks of a multi-task set) gives the experience
 ``((s, u), a, (s', delta_u(u, L)), delta_r(u, L))``, terminal where ``delta_u(u, L)`` is.
-The K = siblings x U rows come as one fixed-shape batch; ``extras["valid"]`` marks the rows
-that are real experiences (a non-terminal state of a machine of the same world: padded
-states and terminal states give none). The real step is always one of them.
+The K rows (:attr:`ContextArrays.crm_rows`: the non-terminal states of the world's machines,
+padded to the largest world) come as one fixed-shape batch; ``extras["valid"]`` marks the
+rows that are experiences. The real step is always one of them.
 
 With RS each row's reward is shaped with its own machine's potentials; with GECO each row
 carries its own ``(rm id, u)``, so the update gathers its own node embedding.
@@ -18,7 +18,7 @@ import jax
 import jax.numpy as jnp
 
 from rmgeco.algorithms.replay_buffer import Transition
-from rmgeco.rm.compiled import step_all
+from rmgeco.rm.compiled import RMBank, bank_step
 from rmgeco.training.setup import ContextArrays, Setup
 
 __all__ = ["counterfactuals"]
@@ -32,17 +32,13 @@ def counterfactuals(
 
     ``real``: the real transition (its extras give the label before the step when AS reads
     labels); ``label``: ``L(s')``; ``env_reward`` / ``env_terminated``: the env's."""
-    assert contexts.siblings is not None, "CRM needs ContextArrays.siblings"
+    assert contexts.crm_rows is not None, "CRM needs ContextArrays.crm_rows"
     config = setup.config
-    num_states = contexts.potentials.shape[1]
-    group = contexts.siblings[context]  # [M]
-    rm_id = jnp.repeat(jnp.maximum(group, 0), num_states)  # [K]
-    u = jnp.tile(jnp.arange(num_states, dtype=jnp.int32), group.shape[0])
-    machines = jax.tree.map(lambda leaf: leaf[jnp.maximum(group, 0)], contexts.rm)  # [M, U]
-    stepped = jax.vmap(step_all, (0, None))(machines, label)
-    u_next, rm_reward, rm_done = (jnp.reshape(x, (-1,)) for x in stepped)
-    real_state = u < contexts.rm.num_states[rm_id]
-    valid = jnp.repeat(group >= 0, num_states) & real_state & ~contexts.rm.terminal[rm_id, u]
+    rows = contexts.crm_rows[context]  # [K, 2]
+    valid = rows[:, 0] >= 0
+    rm_id, u = jnp.maximum(rows[:, 0], 0), jnp.maximum(rows[:, 1], 0)
+    bank = RMBank(compiled=contexts.rm, machines=())
+    u_next, rm_reward, rm_done = jax.vmap(lambda m, s: bank_step(bank, m, s, label))(rm_id, u)
     phi = contexts.potentials
     if config.reward_shaping:
         reward = rm_reward + config.shaping_gamma * phi[rm_id, u_next] - phi[rm_id, u]

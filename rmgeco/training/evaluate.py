@@ -194,8 +194,8 @@ def concatenate(sets: Mapping[str, ContextArrays]) -> tuple[ContextArrays, dict[
     """The sets' contexts laid end to end in one set (they are padded alike), and where each
     set's contexts are: one evaluation program serves them all (compiled once, not per set)."""
     names = sorted(sets)
-    # Sibling tables index their own set's contexts (CRM, training only): not merged.
-    parts = [sets[n].replace(siblings=None) for n in names]
+    # CRM's rows index their own set's contexts (training only): not merged.
+    parts = [sets[n].replace(crm_rows=None) for n in names]
     axis = 1 if parts[0].per_seed else 0  # the context axis
     merged = jax.tree.map(lambda *leaves: jnp.concatenate(leaves, axis), *parts)
     offsets = np.cumsum([0] + [sets[n].num_contexts for n in names])

@@ -4,7 +4,9 @@ they set.
 ``AS``: the abstract state appended to the observation; ``RS``: learning from the shaped RM
 reward; ``GECO``: the GNN embedding of the RM appended, trained with the Q-network;
 ``GECOUPT``: GECO with the GNN kept fixed (the paper's name for its pretrained variant);
-``CRM``: counterfactual experiences of every RM state (``rmgeco.training.counterfactual``).
+``CRM``: counterfactual experiences of every RM state (``rmgeco.training.counterfactual``);
+``HRM``: the algorithm becomes tabular HRM with its published hyperparameters
+(:mod:`rmgeco.algorithms.hrm`; ``--algo hrm`` sets them), an option per RM edge.
 A variant's name is its modifications joined by ``+`` in this order, or ``plain``.
 """
 
@@ -13,13 +15,16 @@ from __future__ import annotations
 from collections.abc import Iterable
 from typing import Any
 
-MODS = ("AS", "RS", "GECO", "GECOUPT", "CRM")
-_FIELDS: dict[str, dict[str, bool]] = {
+from rmgeco.algorithms.hrm import HRMConfig
+
+MODS = ("AS", "RS", "GECO", "GECOUPT", "CRM", "HRM")
+_FIELDS: dict[str, dict[str, Any]] = {
     "AS": {"abstract_state": True},
     "RS": {"reward_shaping": True},
     "GECO": {"geco": True},
     "GECOUPT": {"geco": True, "geco_frozen": True},
     "CRM": {"counterfactual": True},
+    "HRM": {"algo": HRMConfig()},
 }
 
 
@@ -33,6 +38,9 @@ def parse_mods(mods: str | Iterable[str]) -> tuple[str, ...]:
         raise ValueError(f"unknown modifications {unknown}; allowed: {', '.join(MODS)}")
     if {"GECO", "GECOUPT"} <= upper:
         raise ValueError("GECO and GECOUPT exclude each other (GECOUPT is GECO, frozen)")
+    if {"HRM", "CRM"} <= upper:
+        raise ValueError("HRM and CRM exclude each other (HRM learns every option from every "
+                         "RM state's counterfactual already)")  # fmt: skip
     return tuple(name for name in MODS if name in upper)
 
 

@@ -54,9 +54,10 @@ class ContextArrays(struct.PyTreeNode):
     graphs: RMGraph | DenseGraph | None
     """The machines' graphs stacked (``[C, N = U, ...]``) for the GNN (a DenseGraph for the
     dense backend); None without GECO."""
-    siblings: jax.Array | None = None
-    """int32[C, M]: the contexts sharing each context's env params (CRM's tasks of one
-    world, :func:`siblings`); None without CRM."""
+    crm_rows: jax.Array | None = None
+    """int32[C, K, 2]: each context's counterfactual experiences, as (context, RM state)
+    pairs: every non-terminal state of every context sharing its env params (CRM's tasks of
+    one world, :func:`counterfactual_rows`), (-1, -1) as padding; None without CRM."""
     per_seed: bool = struct.field(pytree_node=False, default=False)
     """Every leaf has a leading seed axis before the context axis: each seed runs its own
     contexts (:func:`per_seed_contexts`), e.g. the reference's runs, one map each."""
@@ -181,6 +182,18 @@ def siblings(params: Any, num_contexts: int) -> np.ndarray:
     return table
 
 
+def counterfactual_rows(groups: np.ndarray, machines: Sequence[RewardMachine]) -> np.ndarray:
+    """int32[C, K, 2]: per context, the (context, state) pairs of its CRM experiences: the
+    non-terminal states of each context of its group (``groups``: :func:`siblings`), the
+    context itself first, then the others in order; padded with (-1, -1) to the largest."""
+    rows = [[(int(m), u) for m in group if m >= 0 for u in range(machines[m].num_states)
+             if not machines[m].is_terminal(u)] for group in groups]  # fmt: skip
+    table = np.full((len(rows), max(len(r) for r in rows), 2), -1, np.int32)
+    for c, pairs in enumerate(rows):
+        table[c, : len(pairs)] = pairs
+    return table
+
+
 def context_arrays(
     config: TrainConfig, sets: Mapping[str, MachineSet], shapes: Shapes | None = None
 ) -> dict[str, ContextArrays]:
@@ -207,7 +220,8 @@ def context_arrays(
             rm=make_bank(ms, states, edges, terms).compiled,
             potentials=jnp.asarray(phi),
             graphs=jax.tree.map(jnp.asarray, bank) if config.geco else None,
-            siblings=jnp.asarray(siblings(params, len(ms))) if config.counterfactual else None,
+            crm_rows=jnp.asarray(counterfactual_rows(siblings(params, len(ms)), ms))
+            if config.counterfactual_batch else None,
         )
     return out
 
@@ -259,6 +273,7 @@ def make_setup(
         num_actions=task.env.num_actions,
         num_contexts=sum(a.num_contexts for a in arrays.values()),
         num_rm_states=num_rm_states,
+        num_rm_edges=int(arrays["source"].rm.target.shape[-1]),
         observation_sizes=getattr(task.env, "observation_sizes", None),
         observation=observation_spec(task.env, contexts.source[0].params),
     )
@@ -334,4 +349,9 @@ def agent_inputs(
         mask = contexts.graphs.node_mask
         embedding = gather_readout(nodes, mask, rm_id, u, config.gnn_readout)
     rm_id, u = jnp.asarray(rm_id, jnp.int32), jnp.asarray(u, jnp.int32)
-    return Inputs(obs, abstract, embedding, rm_id, u)
+    edges = None
+    if spec_of(config.algo).supports.options:  # where the current state's edges lead
+        targets = contexts.rm.target[rm_id, u]
+        leaves = contexts.rm.edge_valid[rm_id, u] & (targets != u[..., None])
+        edges = jnp.where(leaves, targets, -1)
+    return Inputs(obs, abstract, embedding, rm_id, u, edges)

@@ -152,7 +152,7 @@ def _world_step(
         extras=_extras(setup, context, u, label, u_next, next_label),
     )  # fmt: skip
     experience = transition
-    if config.counterfactual:
+    if config.counterfactual_batch:
         experience = counterfactuals(setup, contexts, transition, context, next_label, reward,
                                      env_terminated)  # fmt: skip
     success = setup.task.success(info, rm_reward, rm_done)
@@ -168,7 +168,7 @@ def env_step(setup: Setup, contexts: ContextArrays, state: TrainState, stats: Ch
     key, act_key, env_key, reset_key = jax.random.split(state.key, 4)
     inputs = agent_inputs(setup, contexts, state.obs, state.context, state.rm_state,
                           state.label, state.embeddings)  # fmt: skip
-    action = algorithm.act(act_key, state.agent, setup.network, inputs, state.step)
+    action, agent = algorithm.act(act_key, state.agent, setup.network, inputs, state.step)
     world = over_envs(setup, lambda *a: _world_step(setup, contexts, *a))
     transition, experience, env_state, label, u_next, task_reward, success = world(
         env_keys(setup, env_key), state.env_state, state.obs, action, state.context,
@@ -179,7 +179,7 @@ def env_step(setup: Setup, contexts: ContextArrays, state: TrainState, stats: Ch
     length = state.episode_length + 1
     stats = stats.count_episode(done, success, episode_return, length)
     state = state.replace(
-        agent=algorithm.observe(state.agent, experience), env_state=env_state,
+        agent=algorithm.observe(agent, experience), env_state=env_state,
         obs=transition.next_obs, rm_state=u_next, label=label, key=key,
         episode_return=jnp.where(done, 0.0, episode_return),
         episode_length=jnp.where(done, 0, length),
@@ -260,7 +260,7 @@ def init_state(
         obs0, jnp.int32(0), jnp.float32(0), obs0, jnp.bool_(False), jnp.bool_(False),
         _extras(setup, context0, u0, label0, u0, label0),
     )  # fmt: skip
-    if setup.config.counterfactual:
+    if setup.config.counterfactual_batch:
         example = counterfactuals(setup, contexts, example, context0, label0, jnp.float32(0),
                                   jnp.bool_(False))  # fmt: skip
     agent = setup.algorithm.init(net_key, setup.network, inputs, example, embed_params)

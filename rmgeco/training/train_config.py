@@ -200,16 +200,24 @@ class TrainConfig:
         return (step - self.dense_eval_steps) % late == 0
 
     @property
+    def counterfactual_batch(self) -> bool:
+        """Whether the loop builds every step's counterfactual batch: for CRM, or for an
+        algorithm of options over the RM's edges (HRM) that learns them all from it."""
+        return self.counterfactual or spec_of(self.algo).supports.options
+
+    @property
     def num_chunks(self) -> int:
         """Jitted chunks per run."""
         return self.total_steps // self.eval_interval
 
     @property
     def modifications(self) -> tuple[str, ...]:
-        """The modifications in use, by the paper's names (AS, RS, GECO, GECOUPT) and CRM."""
+        """The modifications in use, by the paper's names (AS, RS, GECO, GECOUPT), CRM and
+        HRM (the algorithm)."""
         names = [("AS", self.abstract_state), ("RS", self.reward_shaping)]
         names.append(("GECOUPT" if self.geco_frozen else "GECO", self.geco))
         names.append(("CRM", self.counterfactual))
+        names.append(("HRM", self.algo.name == "hrm"))
         return tuple(name for name, used in names if used)
 
 
@@ -226,6 +234,9 @@ def check_modifications(
                "needs an off-policy learner of counterfactual experience"),
               ("AS", abstract_state, "abstract_state",
                "needs an input it could add to (a table indexes the RM state already)")]  # fmt: skip
+    if counterfactual and spec.supports.options:
+        raise ValueError(f"CRM with {spec.name}: it learns every option from every RM state's "
+                         "counterfactual already; leave CRM out")  # fmt: skip
     for label, used, ability, why in wanted:
         if used and not getattr(spec.supports, ability):
             able = [s.name for s in algorithms().values() if getattr(s.supports, ability)]

@@ -14,6 +14,7 @@ import pytest
 
 from rmgeco.algorithms import make_algorithm
 from rmgeco.algorithms.dqn import DEFAULT
+from rmgeco.algorithms.hrm import HRMConfig
 from rmgeco.algorithms.pqn import PQNConfig, lambda_returns, learning_rate_schedule
 from rmgeco.algorithms.qlearning import QLearningConfig, observation_index
 from rmgeco.algorithms.replay_buffer import Transition
@@ -22,7 +23,7 @@ from rmgeco.core.context_sets import make_set
 from rmgeco.envs.office.grid import PROPOSITIONS
 from rmgeco.training.counterfactual import counterfactuals
 from rmgeco.training.runner import train
-from rmgeco.training.setup import make_setup, siblings
+from rmgeco.training.setup import counterfactual_rows, make_setup, siblings
 from rmgeco.training.train import Featurizer
 from rmgeco.training.train_config import TrainConfig
 
@@ -41,6 +42,17 @@ def test_siblings_group_the_contexts_of_one_world():
     params = {"grid": np.array([[0, 1], [0, 1], [2, 2], [0, 1]])}
     np.testing.assert_array_equal(siblings(params, 4), [[0, 1, 3], [1, 0, 3], [2, -1, -1],
                                                         [3, 0, 1]])  # fmt: skip
+
+
+def test_counterfactual_rows_are_each_world_s_non_terminal_states():
+    t1, t4 = office("t1").machines("source")[0], office("t4").machines("source")[0]
+    rows = counterfactual_rows(np.array([[0, 1], [1, 0], [2, -1]]), [t1, t1, t4])
+    t1_states = [u for u in range(t1.num_states) if not t1.is_terminal(u)]
+    t4_states = [u for u in range(t4.num_states) if not t4.is_terminal(u)]
+    assert (len(t1_states), len(t4_states)) == (2, 4)  # coffee then office; a, b, c, d
+    np.testing.assert_array_equal(rows[0], [(0, 0), (0, 1), (1, 0), (1, 1)])
+    np.testing.assert_array_equal(rows[1], [(1, 0), (1, 1), (0, 0), (0, 1)])
+    np.testing.assert_array_equal(rows[2], [(2, u) for u in t4_states])
 
 
 @pytest.mark.parametrize("shaping", [False, True])
@@ -68,7 +80,8 @@ def test_counterfactual_batch_of_a_hand_built_step(shaping):
                 reward = reward + 0.9 * phi[c, u_next] - phi[c, u]
             rows.append((c, u, u_next, reward, machine.is_terminal(u_next)))
     valid = np.asarray(batch.extras["valid"])
-    assert valid.tolist() == [row is not None for row in rows]
+    count = sum(row is not None for row in rows)
+    assert valid.tolist() == [True] * count + [False] * (len(valid) - count)  # then padding
     got = zip(*(np.asarray(x)[valid] for x in (batch.extras["rm"], batch.extras["u"],
               batch.extras["next_u"], batch.reward, batch.terminated)), strict=True)  # fmt: skip
     expected = [row for row in rows if row is not None]
@@ -191,6 +204,7 @@ def corridor_set(monkeypatch):
 LEARNERS = {
     "qlearning": dict(algo=QLearningConfig(q_init=1.0)),
     "qlearning+crm": dict(algo=QLearningConfig(q_init=1.0), counterfactual=True),
+    "hrm": dict(algo=HRMConfig(q_init=1.0)),
     "dqn+crm": dict(algo=dataclasses.replace(DEFAULT, train_interval=1,
                                              epsilon_decay_steps=4_000), counterfactual=True,
                     abstract_state=True, abstract_state_kind="rm_state", reward_shaping=True),
