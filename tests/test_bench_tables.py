@@ -57,6 +57,13 @@ def test_the_commands_write_their_own_sections_and_leave_the_others(
     assert list(read_records(page)) == ["env-taxi", "env-office"]
 
 
+def test_the_craft_world_is_measured_like_the_others(capsys: pytest.CaptureFixture) -> None:
+    assert main(["bench", "env", "--env", "craft", *SIZES]) == 0
+    table = capsys.readouterr().out
+    assert table.startswith("Craft, map 1 (41 x 41, 1000 steps): random actions")
+    assert '`gymnasium.make("rmgeco/Craft-v0")`' in table and "Quoted" not in table
+
+
 def test_a_page_that_cannot_be_written_is_refused_before_measuring(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

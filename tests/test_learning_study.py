@@ -3,6 +3,8 @@ the round-robin context order."""
 
 from __future__ import annotations
 
+import csv
+import dataclasses
 from pathlib import Path
 
 import jax
@@ -16,6 +18,7 @@ from rmgeco.experiments.learning import (
     LearningStudy,
     optimal_rates,
     percentile_rows,
+    run_learning_study,
     score_curves,
     summary_markdown,
 )
@@ -137,3 +140,38 @@ def test_the_learning_figure_draws_median_lines_and_quartile_bands() -> None:
     assert band.min() == 0.0 and band.max() == 1.0  # p25 at 0 ... p75 at 1
     with pytest.raises(ValueError, match="lacks the p75 rows"):
         percentile_curves([r for r in rows if r["statistic"] != "p75"])
+
+
+def test_the_craft_presets_are_the_published_protocols() -> None:
+    study = get_preset("craft")
+    assert isinstance(study, LearningStudy)
+    assert (study.train.num_seeds, study.train.total_steps) == (60, 2_000_000)
+    assert study.groups == tuple(f"map={i}" for i in range(1, 11)) and study.seeds_per_group == 6
+    assert [study.train_config(v).algo.name for v in study.variants] == [
+        "qlearning"] * 4 + ["hrm"] * 2  # fmt: skip
+    assert [study.train_config(v).reward_shaping for v in study.variants] == [
+        False, True, False, True, False, True]  # fmt: skip
+    groups = study.context_groups()
+    assert [g.options["map"] for g in groups] == list(range(1, 11))
+    assert sorted(c.description["task"] for c in groups[0].source) == sorted(
+        f"t{i}" for i in range(1, 11))  # fmt: skip
+    single = get_preset("craft-single")
+    assert [[c.description for c in g.source] for g in single.context_groups()] == [
+        [{"task": "t10"}]] * 10  # fmt: skip
+    quick = get_preset("craft", quick_run=True)
+    assert (quick.groups, quick.train.num_seeds, quick.train.total_steps) == (
+        ("map=1", "map=2"), 8, 500_000)  # fmt: skip
+    with pytest.raises(ValueError, match="num_seeds=7: a multiple of the 10 groups"):
+        dataclasses.replace(study, train=dataclasses.replace(study.train, num_seeds=7))
+
+
+def test_a_grouped_learning_study_scores_each_group_by_its_own_optima(tmp_path: Path) -> None:
+    study = dataclasses.replace(
+        get_preset("craft"), groups=("map=1", "map=2"), num_contexts=2, variants=("CRM",),
+        train=dataclasses.replace(get_preset("craft").train, num_seeds=2, total_steps=2_000,
+                                  eval_interval=1_000, progress=False))  # fmt: skip
+    run_learning_study(study, tmp_path / "study", report=lambda _: None)
+    rows = list(csv.DictReader((tmp_path / "study" / "evals.csv").open()))
+    assert {(r["seed"], r["group"]) for r in rows} == {("0", "0"), ("1", "1")}
+    rates = [optimal_rates(g) for g in study.context_groups()]
+    assert not np.array_equal(rates[0], rates[1])  # two maps, two optima per task

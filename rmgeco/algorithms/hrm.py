@@ -161,8 +161,7 @@ class HRM:
         step: jax.Array,
     ) -> tuple[jax.Array, HRMAgent]:  # fmt: skip
         options, controller = _tables(agent.params)
-        row = observation_index(network.observation_sizes, inputs.obs)
-        rm, u, edges = inputs.rm_id, inputs.rm_state, inputs.rm_edges
+        row, rm, u, edges = _where(network, inputs)
         option_key, action_key = jax.random.split(key)
         choice = epsilon_greedy(option_key, controller[row, rm, u], self.config.epsilon,
                                 edges >= 0)  # fmt: skip
@@ -218,10 +217,8 @@ class HRM:
         """Every option of every row of the latest batch, at once (distinct entries)."""
         config, batch = self.config, agent.latest
         now, after = featurize(None, batch)
-        assert now.rm_edges is not None
-        sizes = network.observation_sizes
-        row, next_row = observation_index(sizes, now.obs), observation_index(sizes, after.obs)
-        rm, u1, u_next, edges = now.rm_id, now.rm_state, after.rm_state, now.rm_edges
+        row, rm, u1, edges = _where(network, now)
+        next_row, _, u_next, _ = _where(network, after)
         left = u_next != u1
         bonus = jnp.where(u_next[:, None] == edges, config.r_max,
                           jnp.where(left[:, None], config.r_min, 0.0))  # fmt: skip
@@ -272,10 +269,8 @@ class HRM:
 
     def greedy(self, network: nn.Module, params: Params, inputs: Inputs) -> jax.Array:
         options, controller = _tables(params)
-        row = observation_index(network.observation_sizes, inputs.obs)
-        rm, u = inputs.rm_id, inputs.rm_state
-        assert inputs.rm_edges is not None
-        values = jnp.where(inputs.rm_edges >= 0, controller[row, rm, u], -jnp.inf)
+        row, rm, u, edges = _where(network, inputs)
+        values = jnp.where(edges >= 0, controller[row, rm, u], -jnp.inf)
         slot = jnp.argmax(values, -1)
         return jnp.argmax(options[row, rm, u, slot], -1).astype(jnp.int32)
 
@@ -295,6 +290,13 @@ class HRM:
 
     def epsilon(self, step: jax.Array | int) -> jax.Array:
         return jnp.float32(self.config.epsilon)
+
+
+def _where(network: nn.Module, inputs: Inputs) -> tuple[jax.Array, ...]:
+    """``(observation row, RM id, RM state, edges)`` of ``inputs`` (any leading axes)."""
+    rm, u, edges = inputs.rm_id, inputs.rm_state, inputs.rm_edges
+    assert rm is not None and u is not None and edges is not None, "HRM reads the RM's edges"
+    return observation_index(network.observation_sizes, inputs.obs), rm, u, edges
 
 
 def _tables(params: Params) -> tuple[jax.Array, jax.Array]:

@@ -2,8 +2,9 @@
 
 ``env="taxi"`` (the default) measures Multi-Taxi with the Grid Navigation options of the paper
 (the 4x4 map, pickup only, one passenger, max_steps 100); ``env="office"`` the Office world
-of the published map (max_steps 1000). All three measurements use random actions and
-automatic resets, the same way for both worlds.
+of the published map (max_steps 1000); ``env="craft"`` the Craft world on map 1 (41 x 41,
+max_steps 1000). All three measurements use random actions and automatic resets, the same
+way for every world.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import jax
 import numpy as np
 
 from rmgeco.bench.record import significant
+from rmgeco.envs.craft import Craft, make_craft
 from rmgeco.envs.office import Office, make_office
 from rmgeco.envs.taxi import AutoReset, MultiTaxi, make_env
 
@@ -25,6 +27,12 @@ GRID_NAVIGATION: dict[str, Any] = {
     "max_steps": 100,
 }
 OFFICE: dict[str, Any] = {"max_steps": 1000}
+CRAFT: dict[str, Any] = {"map": 1, "max_steps": 1000}
+OPTIONS = {"taxi": GRID_NAVIGATION, "office": OFFICE, "craft": CRAFT}
+"""Each world's options, as its Gymnasium adapter takes them."""
+WORLDS = {"taxi": "Multi-Taxi, Grid Navigation on the 4x4 map (pickup only, 100 steps)",
+          "office": "Office, the published map (1000 steps)",
+          "craft": "Craft, map 1 (41 x 41, 1000 steps)"}  # fmt: skip
 ORIGINAL_QUOTED: dict[str, Any] = {
     "steps_per_s_low": 3_300,
     "steps_per_s_high": 24_600,
@@ -35,16 +43,18 @@ ORIGINAL_QUOTED: dict[str, Any] = {
 }
 """A quoted figure, not a measurement of this run (none exists for Office): a ratio to it
 compares two days, and can be several-fold off."""
-GYMNASIUM_IDS = {"taxi": "rmgeco/MultiTaxi-v0", "office": "rmgeco/Office-v0"}
-BenchedEnv = MultiTaxi | Office
+GYMNASIUM_IDS = {"taxi": "rmgeco/MultiTaxi-v0", "office": "rmgeco/Office-v0",
+                 "craft": "rmgeco/Craft-v0"}  # fmt: skip
+BenchedEnv = MultiTaxi | Office | Craft
 
 
 @dataclass(frozen=True)
 class EnvBenchConfig:
     """Sizes of the environment benchmark."""
 
-    env: Literal["taxi", "office"] = "taxi"
-    """World to measure: Multi-Taxi (Grid Navigation options) or Office (published map)."""
+    env: Literal["taxi", "office", "craft"] = "taxi"
+    """World to measure: Multi-Taxi (Grid Navigation options), Office (published map) or
+    Craft (map 1)."""
     batch_size: int = 4096
     """Environments stepped together in the batched measurement."""
     batched_steps: int = 500
@@ -147,7 +157,7 @@ def gymnasium_steps_per_s(config: EnvBenchConfig) -> float:
     """Steps/s of the Gymnasium adapter in a plain Python loop (reset when an episode ends)."""
     import gymnasium
 
-    options = GRID_NAVIGATION if config.env == "taxi" else OFFICE
+    options = OPTIONS[config.env]
     env = gymnasium.make(GYMNASIUM_IDS[config.env], disable_env_checker=True, **options)
     env.reset(seed=config.seed)
     env.action_space.seed(config.seed)
@@ -168,14 +178,16 @@ def gymnasium_steps_per_s(config: EnvBenchConfig) -> float:
 
 def run_env_bench(config: EnvBenchConfig) -> dict[str, Any]:
     """Every measurement of this run, their same-run ratios, and (Multi-Taxi) the original's
-    quoted figure, marked as not measured here (:data:`ORIGINAL_QUOTED`; None for Office),
+    quoted figure, marked as not measured here (:data:`ORIGINAL_QUOTED`; None for the others),
     as one JSON-ready dict."""
     env: BenchedEnv
     params: Any
     if config.env == "taxi":
         env, params = make_env(**GRID_NAVIGATION)
-    else:
+    elif config.env == "office":
         env, params = make_office(**OFFICE)
+    else:
+        env, params = make_craft(CRAFT["map"], CRAFT["max_steps"])
     batched = round(batched_steps_per_s(env, params, config))
     single = round(single_steps_per_s(env, params, config))
     gymnasium = round(gymnasium_steps_per_s(config))
@@ -190,7 +202,7 @@ def run_env_bench(config: EnvBenchConfig) -> dict[str, Any]:
         "backend": jax.default_backend(),
         "jax_version": jax.__version__,
         "config": asdict(config),
-        "options": GRID_NAVIGATION if config.env == "taxi" else OFFICE,
+        "options": OPTIONS[config.env],
     }
 
 
@@ -207,11 +219,7 @@ def format_env_table(result: dict[str, Any]) -> str:
         ("Gymnasium adapter", result["gymnasium_steps_per_s"],
          f'`gymnasium.make("{gymnasium_id}")`, one step per Python call'),
     ]  # fmt: skip
-    world = (
-        "Multi-Taxi, Grid Navigation on the 4x4 map (pickup only, 100 steps)"
-        if config.get("env", "taxi") == "taxi"
-        else "Office, the published map (1000 steps)"
-    )
+    world = WORLDS[config.get("env", "taxi")]
     lines = [f"{world}: random actions, automatic resets; the best of {config['repeats']} runs.",
              "", "| measurement | steps/s | what |", "|---|---:|---|"]  # fmt: skip
     lines += [f"| {name} | {significant(value)} | {what} |" for name, value, what in rows]

@@ -12,6 +12,7 @@ from rmgeco.bench.train_bench import format_table
 SECTIONS: dict[str, tuple[str, Callable[[dict[str, Any]], str]]] = {
     "env-taxi": ("Multi-Taxi environment", format_env_table),
     "env-office": ("Office environment", format_env_table),
+    "env-craft": ("Craft environment", format_env_table),
     "train": ("Training", format_table),
 }  # fmt: skip
 """Section name -> (heading, table of the command's JSON result)."""

@@ -51,9 +51,9 @@ def domains() -> dict[str, Domain]:
 
 def register(domain: Domain) -> None:
     """Add a domain of your own for this process (``docs/new-environment.md``): its tasks and
-    context spaces become usable by name, e.g. in a saved context set. Registering a domain
-    of the same name again replaces it; a task name another domain has is refused (space names
-are per domain)."""
+        context spaces become usable by name, e.g. in a saved context set. Registering a domain
+        of the same name again replaces it; a task name another domain has is refused (space names
+    are per domain)."""
     if domain.name in _shipped():
         raise ValueError(f"environment {domain.name!r} is shipped; choose another name")
     _check_unique({**domains(), domain.name: domain})

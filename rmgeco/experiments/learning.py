@@ -49,9 +49,12 @@ OFFICE_PROTOCOL = TrainConfig(
 hyperparameters, tasks in turn, 1e5 steps, 60 seeds; one greedy episode per evaluation (the
 env and its start are deterministic)."""
 
-CRAFT_PROTOCOL = dataclasses.replace(OFFICE_PROTOCOL, total_steps=2_000_000, eval_interval=10_000)
+CRAFT_PROTOCOL = dataclasses.replace(OFFICE_PROTOCOL, total_steps=2_000_000, eval_interval=20_000)
 """The published Craft protocol (``reference/craft-water-hrm-facts.md``): Office's learner,
-2e6 steps, read every 10,000; 60 runs, 6 on each of maps 1-10 (:data:`CRAFT_MAPS`)."""
+2e6 steps; 60 runs, 6 on each of maps 1-10 (:data:`CRAFT_MAPS`). Greedy evaluations every
+20,000 steps (100 points; the published curves read the training episodes every 10,000):
+HRM's greedy episodes that do not finish run their 1,000 steps, and at 10,000 the
+evaluations took a fifth of the study's time."""
 CRAFT_MAPS = tuple(f"map={i}" for i in range(1, 11))
 """The published Craft runs' maps, as :attr:`LearningStudy.groups`."""
 CRAFT_VARIANTS = ("plain", "RS", "CRM", "RS+CRM", "HRM", "RS+HRM")
@@ -195,6 +198,12 @@ def percentile_rows(curves: Mapping[str, Any], threshold: float) -> list[dict[st
     return rows
 
 
+def _groups_note(study: LearningStudy) -> str:
+    if not study.groups:
+        return ""
+    return f"; {study.seeds_per_group} seeds on each of {', '.join(study.groups)}"
+
+
 def summary_markdown(study: LearningStudy, rows: Sequence[Mapping[str, Any]],
                      seconds: float | None = None) -> str:  # fmt: skip
     """The study's table: steps to the median threshold, and the percentiles along the way."""
@@ -206,11 +215,9 @@ def summary_markdown(study: LearningStudy, rows: Sequence[Mapping[str, Any]],
     head = " | ".join(f"p25 / p50 / p75 at {s:,}" for s in marks)
     lines = [f"# {study.name}: learning curves", "",
              f"{study.train.num_seeds} seeds, {study.train.algo.name}, {study.num_contexts} "
-             f"{study.setting} contexts ({study.context_space}"
-             + (f"; {study.seeds_per_group} seeds on each of {', '.join(study.groups)}"
-                if study.groups else "")
-             + f"), {study.train.context_order} order; score: greedy average reward per step / the optimal policy's, mean over "
-             "contexts; percentiles over seeds.", "",
+             f"{study.setting} contexts ({study.context_space}{_groups_note(study)}), "
+             f"{study.train.context_order} order; score: greedy average reward per step / the "
+             "optimal policy's, mean over contexts; percentiles over seeds.", "",
              f"| variant | first step with median >= {study.threshold} | {head} |",
              "| --- | --- |" + " --- |" * len(marks)]  # fmt: skip
     for variant, values in by.items():

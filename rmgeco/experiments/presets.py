@@ -120,13 +120,25 @@ PRESETS: dict[str, Study] = {
         train=TrainConfig(num_seeds=2, total_steps=1_000, eval_interval=500, eval_episodes=2),
     ),
     "office-crm": LearningStudy(),
-    "craft": LearningStudy(name="craft", setting="craft", context_space="tasks",
-                           num_contexts=10, groups=CRAFT_MAPS, variants=CRAFT_VARIANTS,
-                           train=CRAFT_PROTOCOL),
-    "craft-single": LearningStudy(name="craft-single", setting="craft", context_space="tasks",
-                                  num_contexts=1, task_options=('tasks=["t10"]',),
-                                  groups=CRAFT_MAPS, variants=CRAFT_VARIANTS,
-                                  train=CRAFT_PROTOCOL),
+    "craft": LearningStudy(
+        name="craft",
+        setting="craft",
+        context_space="tasks",
+        num_contexts=10,
+        groups=CRAFT_MAPS,
+        variants=CRAFT_VARIANTS,
+        train=CRAFT_PROTOCOL,
+    ),
+    "craft-single": LearningStudy(
+        name="craft-single",
+        setting="craft",
+        context_space="tasks",
+        num_contexts=1,
+        task_options=('tasks=["t10"]',),
+        groups=CRAFT_MAPS,
+        variants=CRAFT_VARIANTS,
+        train=CRAFT_PROTOCOL,
+    ),
 }
 """The presets by name (see ``docs/experiments.md`` for what each reproduces)."""
 

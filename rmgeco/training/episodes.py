@@ -20,7 +20,7 @@ from rmgeco.training.setup import ContextArrays, Setup
 __all__ = ["new_episode", "rm_transition", "start_episodes", "take", "task_reward_of"]
 
 
-def take(tree: Any, index: jax.Array) -> Any:
+def take(tree: Any, index: jax.Array | int) -> Any:
     """Row ``index`` of every leaf (one context's params out of a batch)."""
     return jax.tree.map(lambda leaf: leaf[index], tree)
 

@@ -221,7 +221,8 @@ def context_arrays(
             potentials=jnp.asarray(phi),
             graphs=jax.tree.map(jnp.asarray, bank) if config.geco else None,
             crm_rows=jnp.asarray(counterfactual_rows(siblings(params, len(ms)), ms))
-            if config.counterfactual_batch else None,
+            if config.counterfactual_batch
+            else None,
         )
     return out
 
@@ -291,7 +292,7 @@ def make_grouped_setup(
     seed ``i`` trains and is evaluated on ``groups[i // (num_seeds / len(groups))]``'s
     source contexts (:attr:`ContextArrays.per_seed`), e.g. the reference's runs, each on one
     map. The padding seeds of a device split (`rmgeco.training.seeds`) run the last group."""
-    per_group, left = divmod(config.num_seeds, len(groups))
+    per_group, left = divmod(config.num_seeds, max(len(groups), 1))
     if not groups or left or per_group < 1:
         raise ValueError(f"num_seeds={config.num_seeds}: a multiple of the {len(groups)} "
                          "context groups")  # fmt: skip

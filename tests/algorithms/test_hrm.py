@@ -38,7 +38,7 @@ def _slot(source, u: int, target: int) -> int:
 
 
 def test_one_step_updates_every_option_and_the_controller_by_hand() -> None:
-    setup, source, machine = _setup(learning_rate=0.5, gamma=0.9, q_init=2.0, epsilon=0.0)
+    setup, source, _ = _setup(learning_rate=0.5, gamma=0.9, q_init=2.0, epsilon=0.0)
     algorithm, network = setup.algorithm, setup.network
     inputs = agent_inputs(setup, source, OBS, jnp.int32(0), jnp.int32(0), None, None)
     coffee = jnp.asarray([p == "f" for p in PROPOSITIONS])  # t1: coffee (u0 -> u1), then office

@@ -127,7 +127,11 @@ def test_sampled_sets_round_trip_exactly(where, seed: int, num_source: int, num_
     space, setting = where
     if space == "tasks":
         num_source, num_target = min(num_source, 2), min(num_target, 2)
-    text = get_context_space(space, setting).sample(setting, num_source, num_target, seed=seed).to_json()
+    text = (
+        get_context_space(space, setting)
+        .sample(setting, num_source, num_target, seed=seed)
+        .to_json()
+    )
     loaded = context_set_from_json(text)
     assert loaded.to_json() == text
     assert context_set_from_json(loaded.to_json()).to_json() == text

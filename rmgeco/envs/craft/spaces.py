@@ -20,8 +20,8 @@ from typing import Any
 from rmgeco.core.sampling import Candidates
 from rmgeco.core.task import Resolution, Task
 from rmgeco.envs.craft.grid import MAPS
-from rmgeco.envs.drawn_space import DrawnKeySpace
 from rmgeco.envs.craft.task import TASKS, CraftTask, craft_task
+from rmgeco.envs.drawn_space import DrawnKeySpace
 
 
 def _task_names(value: object) -> tuple[str, ...]:

@@ -17,6 +17,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from rmgeco.core.sampling import Candidates, Description
 from rmgeco.core.task import Resolution, Task
 from rmgeco.envs.drawn_space import DrawnKeySpace

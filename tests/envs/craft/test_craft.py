@@ -109,12 +109,16 @@ def test_the_machines_are_the_references_read_first_match() -> None:
     t5 = machines["t5"]
     # a and f at once (never seen in Craft): the file's first edge, f, wins.
     assert t5.step(0, frozenset("af")) == t5.step(0, frozenset("f")) != t5.step(0, frozenset("a"))
-    # Every state is complete for the labels Craft gives (one letter, or none).
+    # Every state is complete for the labels Craft gives (one letter, or none): no failure
+    # terminal was needed, and no label leads to a terminal but by the rewarding edge, so
+    # the reference's fall-off rule (pay the goal edge's reward) never fires here.
     for machine in machines.values():
+        assert len(machine.terminals) == 1
         for u in range(machine.num_states):
             if not machine.is_terminal(u):
                 for label in (frozenset(), *(frozenset(x) for x in PROPOSITIONS)):
-                    machine.step(u, label)  # a gap would raise
+                    u_next, reward = machine.step(u, label)
+                    assert not machine.is_terminal(u_next) or reward == 1.0
 
 
 def letter_optimum(world: CraftMap, machine: RewardMachine) -> int | None:
