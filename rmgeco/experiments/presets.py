@@ -164,9 +164,9 @@ ABOUT: dict[str, tuple[str, str]] = {
     "office-crm": ("the reward-machine literature's Office protocol: Q-learning plain / RS / CRM "
                    "/ CRM+RS, 60 seeds, no transfer", "0.5 min"),
     "craft": ("the reward-machine literature's Craft protocol: t1-t10 in turn, 6 runs on each "
-              "of maps 1-10, Q-learning plain / RS / CRM / RS+CRM, HRM / RS+HRM", "TBD"),
+              "of maps 1-10, Q-learning plain / RS / CRM / RS+CRM, HRM / RS+HRM", "35 min (2026-12-24)"),
     "craft-single": ("the Craft protocol's single task: t10 alone, 6 runs on each of maps "
-                     "1-10", "TBD"),
+                     "1-10", "not timed in full yet"),
 }  # fmt: skip
 """Per preset, what it runs and its wall time in full on the project's 2-core CPU
 (measured 2026-12-17 or before, a cold compile cache; ``docs/experiments.md``, where the

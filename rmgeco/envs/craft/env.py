@@ -8,7 +8,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from rmgeco.envs.craft.grid import ACTION_NAMES, MOVES, NO_OBJECT, PROPOSITIONS, CraftMap, load_map
+from rmgeco.envs.craft.grid import ACTION_NAMES, NO_OBJECT, PROPOSITIONS, CraftMap, load_map
 from rmgeco.envs.craft.state import CraftParams, CraftState
 
 MAX_STEPS = 2**30
@@ -43,7 +43,8 @@ def craft_params(grid: CraftMap | int = 1, max_steps: int = DEFAULT_MAX_STEPS) -
     steps = check_max_steps(max_steps)
     world = load_map(grid) if not isinstance(grid, CraftMap) else grid
     return CraftParams(
-        walls=jnp.asarray(world.walls), object_grid=jnp.asarray(world.objects),
+        walls=jnp.asarray(world.walls), next_cell=jnp.asarray(world.next_cells()),
+        object_grid=jnp.asarray(world.objects),
         start=jnp.asarray(world.start, jnp.int32), max_steps=jnp.asarray(steps, jnp.int32),
     )  # fmt: skip
 
@@ -109,11 +110,7 @@ class Craft:
         self, key: jax.Array, state: CraftState, action: jax.Array, params: CraftParams
     ) -> tuple[jax.Array, CraftState, jax.Array, jax.Array, jax.Array, dict[str, jax.Array]]:
         """One move: ``(obs, state, reward 0.0, terminated False, truncated, {})``."""
-        target = state.position + jnp.asarray(MOVES)[action]
-        inside = jnp.all((target >= 0) & (target < jnp.array([self.rows, self.cols])))
-        clipped = jnp.clip(target, 0, jnp.array([self.rows - 1, self.cols - 1]))
-        free = inside & ~params.walls[clipped[0], clipped[1]]
-        position = jnp.where(free, clipped, state.position)
+        position = params.next_cell[state.position[0], state.position[1], action]
         time = state.time + 1
         state = CraftState(position=position, time=time)
         return position, state, jnp.float32(0.0), jnp.bool_(False), time >= params.max_steps, {}

@@ -44,6 +44,17 @@ class CraftMap:
         """(rows, cols)."""
         return self.walls.shape  # type: ignore[return-value]
 
+    def next_cells(self) -> np.ndarray:
+        """int32[rows, cols, 4, 2]: the cell each action (:data:`MOVES`) leads to from each
+        cell; a move into a wall or off the grid stays where it is."""
+        rows, cols = self.shape
+        cells = np.stack(np.meshgrid(np.arange(rows), np.arange(cols), indexing="ij"), -1)
+        target = cells[:, :, None, :] + np.asarray(MOVES)[None, None]
+        inside = np.all((target >= 0) & (target < (rows, cols)), axis=-1)
+        clipped = np.clip(target, 0, (rows - 1, cols - 1))
+        free = inside & ~self.walls[clipped[..., 0], clipped[..., 1]]
+        return np.where(free[..., None], clipped, cells[:, :, None, :]).astype(np.int32)
+
 
 def parse_map(text: str, source: str = "<map>") -> CraftMap:
     """A map from its text (see the module docstring); a ValueError naming the file, row and

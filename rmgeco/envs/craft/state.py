@@ -12,6 +12,9 @@ class CraftParams(flax.struct.PyTreeNode):
 
     walls: jax.Array
     """bool[rows, cols]: the wall cells."""
+    next_cell: jax.Array
+    """int32[rows, cols, 4, 2]: where each action leads from each cell (the walls as a move
+    table, :meth:`CraftMap.next_cells`: a step is one gather)."""
     object_grid: jax.Array
     """int32[rows, cols]: index into ``PROPOSITIONS`` of each cell's letter, or -1."""
     start: jax.Array

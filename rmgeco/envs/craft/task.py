@@ -26,7 +26,7 @@ import numpy as np
 from rmgeco.core.context import Context
 from rmgeco.core.task import Resolution
 from rmgeco.envs.craft.env import DEFAULT_MAX_STEPS, Craft, check_max_steps, craft_params
-from rmgeco.envs.craft.grid import MAPS, MOVES, NO_OBJECT, PROPOSITIONS, load_map
+from rmgeco.envs.craft.grid import MAPS, NO_OBJECT, PROPOSITIONS, load_map
 from rmgeco.envs.craft.state import CraftParams
 from rmgeco.envs.machine_paid import MachinePaidTask, fewest_steps, shipped_machine
 from rmgeco.rm.machine import RewardMachine
@@ -49,16 +49,10 @@ def task_machine(name: str) -> RewardMachine:
 def optimal_steps(params: CraftParams, machine: RewardMachine) -> int | None:
     """The fewest steps from the start to a rewarding terminal of ``machine`` (breadth-first
     search over cells x RM states), or None if no such path exists."""
-    walls, objects = np.asarray(params.walls), np.asarray(params.object_grid)
-    rows, cols = walls.shape
+    next_cell, objects = np.asarray(params.next_cell), np.asarray(params.object_grid)
 
     def moves(cell: tuple[int, int]) -> list[tuple[int, int]]:
-        after = []
-        for d_row, d_col in MOVES:
-            row, col = cell[0] + int(d_row), cell[1] + int(d_col)
-            free = 0 <= row < rows and 0 <= col < cols and not walls[row, col]
-            after.append((row, col) if free else cell)  # blocked: the agent stays
-        return after
+        return [(int(row), int(col)) for row, col in next_cell[cell]]  # the env's own moves
 
     def label(cell: tuple[int, int]) -> frozenset[str]:
         index = int(objects[cell])
