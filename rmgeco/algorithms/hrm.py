@@ -37,7 +37,7 @@ from flax import struct
 
 from rmgeco.algorithms.inputs import Inputs, Params
 from rmgeco.algorithms.protocol import AlgorithmSpec, Featurize, NetworkSpec, Supports
-from rmgeco.algorithms.qlearning import epsilon_greedy, observation_index
+from rmgeco.algorithms.qlearning import TableMethods, epsilon_greedy, observation_index
 from rmgeco.algorithms.replay_buffer import Transition
 from rmgeco.field_checks import check_fields
 
@@ -123,23 +123,16 @@ class HRMAgent(struct.PyTreeNode):
 
 
 @dataclass(frozen=True)
-class HRM:
+class HRM(TableMethods):
     """Tabular HRM (no network, no GECO); see the module docstring."""
 
     config: HRMConfig
     freeze_embedding: bool = False
-
-    @property
-    def num_envs(self) -> None:
-        return None
+    what: ClassVar[str] = "tabular HRM"
 
     def make_network(self, spec: NetworkSpec) -> nn.Module:
-        if spec.observation_sizes is None:
-            raise ValueError("tabular HRM needs discrete observations: the environment "
-                             "declares none (an `observation_sizes` attribute)")  # fmt: skip
-        return OptionTables(tuple(spec.observation_sizes), spec.num_contexts,
-                            spec.num_rm_states, spec.num_rm_edges, spec.num_actions,
-                            self.config.q_init)  # fmt: skip
+        return OptionTables(self.discrete_sizes(spec), spec.num_contexts, spec.num_rm_states,
+                            spec.num_rm_edges, spec.num_actions, self.config.q_init)  # fmt: skip
 
     def init(
         self, key: jax.Array, network: nn.Module, inputs: Inputs, example: Transition,
@@ -273,23 +266,6 @@ class HRM:
         values = jnp.where(edges >= 0, controller[row, rm, u], -jnp.inf)
         slot = jnp.argmax(values, -1)
         return jnp.argmax(options[row, rm, u, slot], -1).astype(jnp.int32)
-
-    def params(self, agent: HRMAgent) -> Params:
-        return agent.params
-
-    def load(self, agent: HRMAgent, params: Params, buffer: Any = None) -> HRMAgent:
-        if buffer is not None:
-            raise ValueError("tabular HRM has no replay buffer to carry over")
-        return agent.replace(params=params)
-
-    def target_params(self, agent: HRMAgent) -> None:
-        return None
-
-    def target_changed(self, agent: HRMAgent) -> jax.Array:
-        return jnp.bool_(False)
-
-    def epsilon(self, step: jax.Array | int) -> jax.Array:
-        return jnp.float32(self.config.epsilon)
 
 
 def _where(network: nn.Module, inputs: Inputs) -> tuple[jax.Array, ...]:

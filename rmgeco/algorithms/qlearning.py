@@ -108,6 +108,44 @@ def epsilon_greedy(
     return jnp.where(explore, random_choice, best).astype(jnp.int32)
 
 
+class TableMethods:
+    """What the tabular algorithms (Q-learning, HRM) do alike: the agent's ``params`` are
+    its tables, no replay buffer, no target, a constant ``config.epsilon``."""
+
+    config: Any
+    what: ClassVar[str]
+    """The algorithm in errors, e.g. "tabular Q-learning"."""
+
+    @property
+    def num_envs(self) -> None:
+        return None
+
+    def discrete_sizes(self, spec: NetworkSpec) -> tuple[int, ...]:
+        """The observation's sizes the tables index; a ValueError when it has none."""
+        if spec.observation_sizes is None:
+            raise ValueError(f"{self.what} needs discrete observations: the environment "
+                             "declares none (an `observation_sizes` attribute; the Office env "
+                             "has one)")  # fmt: skip
+        return tuple(spec.observation_sizes)
+
+    def params(self, agent: Any) -> Params:
+        return agent.params
+
+    def load(self, agent: Any, params: Params, buffer: Any = None) -> Any:
+        if buffer is not None:
+            raise ValueError(f"{self.what} has no replay buffer to carry over")
+        return agent.replace(params=params)
+
+    def target_params(self, agent: Any) -> None:
+        return None
+
+    def target_changed(self, agent: Any) -> jax.Array:
+        return jnp.bool_(False)
+
+    def epsilon(self, step: jax.Array | int) -> jax.Array:
+        return jnp.float32(self.config.epsilon)
+
+
 class QLearningAgent(struct.PyTreeNode):
     """One seed's table and the latest step's experience (a ``[K]`` batch)."""
 
@@ -117,23 +155,15 @@ class QLearningAgent(struct.PyTreeNode):
 
 
 @dataclass(frozen=True)
-class QLearning:
+class QLearning(TableMethods):
     """Tabular Q-learning (no network, no GECO)."""
 
     config: QLearningConfig
     freeze_embedding: bool = False
-
-    @property
-    def num_envs(self) -> None:
-        return None
+    what: ClassVar[str] = "tabular Q-learning"
 
     def make_network(self, spec: NetworkSpec) -> nn.Module:
-        if spec.observation_sizes is None:
-            raise ValueError(
-                "tabular Q-learning needs discrete observations: the environment declares "
-                "none (an `observation_sizes` attribute; the Office env has one)"
-            )
-        return QTable(tuple(spec.observation_sizes), spec.num_contexts, spec.num_rm_states,
+        return QTable(self.discrete_sizes(spec), spec.num_contexts, spec.num_rm_states,
                       spec.num_actions, self.config.q_init)  # fmt: skip
 
     def _q(self, network: nn.Module, params: Params, inputs: Inputs) -> jax.Array:
@@ -196,23 +226,6 @@ class QLearning:
 
     def greedy(self, network: nn.Module, params: Params, inputs: Inputs) -> jax.Array:
         return jnp.argmax(self._q(network, params, inputs), -1).astype(jnp.int32)
-
-    def params(self, agent: QLearningAgent) -> Params:
-        return agent.params
-
-    def load(self, agent: QLearningAgent, params: Params, buffer: Any = None) -> QLearningAgent:
-        if buffer is not None:
-            raise ValueError("tabular Q-learning has no replay buffer to carry over")
-        return agent.replace(params=params)
-
-    def target_params(self, agent: QLearningAgent) -> None:
-        return None
-
-    def target_changed(self, agent: QLearningAgent) -> jax.Array:
-        return jnp.bool_(False)
-
-    def epsilon(self, step: jax.Array | int) -> jax.Array:
-        return jnp.float32(self.config.epsilon)
 
 
 def build(config: QLearningConfig, freeze_embedding: bool = False) -> QLearning:
