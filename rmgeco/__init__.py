@@ -9,10 +9,12 @@ from rmgeco.envs.taxi.multi_taxi import MultiTaxi, make_env
 from rmgeco.envs.taxi.options import TaxiOptions
 from rmgeco.envs.taxi.parallel_env import multi_taxi_parallel_env
 from rmgeco.envs.taxi.vector_env import MultiTaxiVectorEnv
+from rmgeco.envs.water.gym_env import register_water_env
 
 register_envs()
 register_office_env()
 register_craft_env()
+register_water_env()
 
 __all__ = [
     "MultiTaxi",

@@ -22,6 +22,7 @@ DOMAINS: dict[str, str] = {
     "taxi": "rmgeco.envs.taxi.domain",  # Multi-Taxi: gn, ap, pd, pdfc
     "office": "rmgeco.envs.office.domain",  # the Office domain of the RM literature
     "craft": "rmgeco.envs.craft.domain",  # the Craft world of the RM literature
+    "water": "rmgeco.envs.water.domain",  # the Water world of the RM literature
 }
 """Domain name -> the module whose ``DOMAIN`` it is."""
 _REGISTERED: dict[str, Domain] = {}

@@ -1,6 +1,7 @@
-"""What the grid worlds of the reward-machine literature (Office, Craft) share: tasks that the
-machine pays (1 on its final edge, 0 elsewhere), machines shipped as reward_machines-format
-files, and the exact optimum of a context by breadth-first search over cells x machine states.
+"""What the worlds of the reward-machine literature (Office, Craft, Water) share: tasks that the
+machine pays (1 on its final edge, 0 elsewhere) and machines shipped as reward_machines-format
+files; for the grid worlds (Office, Craft), the exact optimum of a context by breadth-first
+search over cells x machine states.
 """
 
 from __future__ import annotations
@@ -72,16 +73,8 @@ def fewest_steps(
     return None
 
 
-class MachinePaidTask:
-    """The methods of a task the machine pays (``reward_source`` "rm"), for a task class that
-    gives ``solve(params, machine)`` (the fewest steps, or None) and ``options`` (its
-    ``task`` option names the default task, ``t1``)."""
-
-    options: Any
-
-    def solve(self, params: Any, machine: RewardMachine) -> int | None:
-        """The fewest steps to the rewarding terminal in the context ``params``."""
-        raise NotImplementedError
+class MachinePaid:
+    """The success signal of a task the machine pays (``reward_source`` "rm")."""
 
     def success(
         self, info: dict[str, jax.Array], rm_reward: jax.Array, rm_done: jax.Array
@@ -89,6 +82,18 @@ class MachinePaidTask:
         """The machine reached a terminal on a rewarding edge (not the failure terminal)."""
         del info
         return rm_done & (rm_reward > 0)
+
+
+class MachinePaidTask(MachinePaid):
+    """The methods of a task the machine pays and a search solves exactly, for a task class
+    that gives ``solve(params, machine)`` (the fewest steps, or None) and ``options`` (its
+    ``task`` option names the default task, ``t1``)."""
+
+    options: Any
+
+    def solve(self, params: Any, machine: RewardMachine) -> int | None:
+        """The fewest steps to the rewarding terminal in the context ``params``."""
+        raise NotImplementedError
 
     def optimal_steps(self, context: Context) -> int | None:
         """The fewest steps to the rewarding terminal (None: unreachable); learning studies

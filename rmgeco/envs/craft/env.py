@@ -10,9 +10,8 @@ import numpy as np
 
 from rmgeco.envs.craft.grid import ACTION_NAMES, NO_OBJECT, PROPOSITIONS, CraftMap, load_map
 from rmgeco.envs.craft.state import CraftParams, CraftState
+from rmgeco.envs.step_limit import check_max_steps
 
-MAX_STEPS = 2**30
-"""Largest ``max_steps`` (int32-safe with headroom: ``time`` counts up to it)."""
 DEFAULT_MAX_STEPS = 1000
 """The reference's time limit (``reward_machines/envs/__init__.py``)."""
 
@@ -21,17 +20,6 @@ FLOOR, WALL, AGENT = (235, 235, 235), (40, 40, 40), (220, 40, 40)
 OBJECT_COLOURS = ((150, 90, 40), (120, 120, 200), (200, 150, 60), (60, 170, 70),
                   (130, 130, 130), (90, 90, 110), (160, 80, 200), (240, 200, 60))  # fmt: skip
 """RGB per letter a-h: wood, toolshed, workbench, grass, factory, iron, bridge, axe."""
-
-
-def check_max_steps(max_steps: object) -> int:
-    """``max_steps`` as an int; ValueError unless an int from 1 to ``MAX_STEPS``."""
-    if (
-        isinstance(max_steps, bool)
-        or not isinstance(max_steps, int | np.integer)
-        or not (1 <= max_steps <= MAX_STEPS)
-    ):
-        raise ValueError(f"max_steps: {max_steps!r}; give an int from 1 to {MAX_STEPS}")
-    return int(max_steps)
 
 
 def craft_params(grid: CraftMap | int = 1, max_steps: int = DEFAULT_MAX_STEPS) -> CraftParams:

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 from rmgeco.envs.craft.env import DEFAULT_MAX_STEPS, make_craft
-from rmgeco.envs.grid_gym import LabelledGridGymEnv, register_once
+from rmgeco.envs.labelled_gym import LabelledGymEnv, register_once
 
 ENV_ID = "rmgeco/Craft-v0"
 
 
-class CraftGymEnv(LabelledGridGymEnv):
+class CraftGymEnv(LabelledGymEnv):
     """The Craft world as a Gymnasium env (``rmgeco/Craft-v0``).
 
     Rules, actions, observations and truncation are those of
@@ -17,7 +17,7 @@ class CraftGymEnv(LabelledGridGymEnv):
     reward machine over ``info["labels"]``, the list of the true proposition letters, pays;
     the tasks' machines are ``rmgeco.envs.craft.task_machine("t1")`` ... ``("t10")``) and
     episodes are never terminated, only truncated at ``max_steps``
-    (:class:`rmgeco.envs.grid_gym.LabelledGridGymEnv`).
+    (:class:`rmgeco.envs.labelled_gym.LabelledGymEnv`).
 
     Options: ``map`` (0-10, default 1: the reference's maps) and ``max_steps`` (default
     1000). ``render_mode``: None, ``"ansi"`` (a string) or ``"rgb_array"``

@@ -25,10 +25,11 @@ import numpy as np
 
 from rmgeco.core.context import Context
 from rmgeco.core.task import Resolution
-from rmgeco.envs.craft.env import DEFAULT_MAX_STEPS, Craft, check_max_steps, craft_params
+from rmgeco.envs.craft.env import DEFAULT_MAX_STEPS, Craft, craft_params
 from rmgeco.envs.craft.grid import MAPS, NO_OBJECT, PROPOSITIONS, load_map
 from rmgeco.envs.craft.state import CraftParams
 from rmgeco.envs.machine_paid import MachinePaidTask, fewest_steps, shipped_machine
+from rmgeco.envs.step_limit import check_max_steps
 from rmgeco.rm.machine import RewardMachine
 
 TASKS = tuple(f"t{i}" for i in range(1, 11))

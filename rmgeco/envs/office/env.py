@@ -22,11 +22,10 @@ from rmgeco.envs.office.grid import (
 )
 from rmgeco.envs.office.render import render_ansi, render_rgb
 from rmgeco.envs.office.state import OfficeParams, OfficeState
+from rmgeco.envs.step_limit import check_max_steps
 
 NO_OBJECT = -1
 """``object_grid`` entry of a cell without an object."""
-MAX_STEPS = 2**30
-"""Largest ``max_steps`` (int32-safe with headroom: ``time`` counts up to it)."""
 Cell = tuple[int, int] | Sequence[int]
 
 
@@ -35,20 +34,6 @@ _show = reprlib.repr  # a bad value in a message, cut short
 
 def _is_int(value: object) -> bool:
     return isinstance(value, numbers.Integral) and not isinstance(value, bool)
-
-
-def check_max_steps(max_steps: object) -> int:
-    """``max_steps`` as an int; ValueError unless an int from 1 to ``MAX_STEPS``."""
-    if (
-        isinstance(max_steps, bool)
-        or not isinstance(max_steps, int | np.integer)
-        or not (1 <= max_steps <= MAX_STEPS)
-    ):
-        raise ValueError(
-            f"max_steps: {_show(max_steps)}; give a positive number of steps, an int from 1 to "
-            f"{MAX_STEPS}"
-        )
-    return int(max_steps)
 
 
 def _cell(letter: str, cell: object) -> tuple[int, int]:

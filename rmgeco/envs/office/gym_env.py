@@ -4,13 +4,13 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
-from rmgeco.envs.grid_gym import LabelledGridGymEnv, register_once
+from rmgeco.envs.labelled_gym import LabelledGymEnv, register_once
 from rmgeco.envs.office.env import Cell, make_office
 
 ENV_ID = "rmgeco/Office-v0"
 
 
-class OfficeGymEnv(LabelledGridGymEnv):
+class OfficeGymEnv(LabelledGymEnv):
     """The Office world as a Gymnasium env (``rmgeco/Office-v0``).
 
     Rules, actions, observations and truncation are those of
@@ -18,7 +18,7 @@ class OfficeGymEnv(LabelledGridGymEnv):
     agent's cell, int64[2] in ``MultiDiscrete([12, 9])``; the reward is always 0.0 (a reward
     machine over ``info["labels"]``, the list of the true proposition letters, pays) and
     episodes are never terminated, only truncated at ``max_steps``
-    (:class:`rmgeco.envs.grid_gym.LabelledGridGymEnv`).
+    (:class:`rmgeco.envs.labelled_gym.LabelledGymEnv`).
 
     Options: ``objects`` (letter -> cells, default the published map) and ``max_steps``
     (default 1000). Each ``step`` is one jitted call and one transfer to the host.

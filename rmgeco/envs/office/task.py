@@ -29,11 +29,11 @@ from rmgeco.envs.office.env import (
     NO_OBJECT,
     Office,
     OfficeParams,
-    check_max_steps,
     object_grid,
     office_params,
 )
 from rmgeco.envs.office.grid import NEXT_CELL, PROPOSITIONS, START
+from rmgeco.envs.step_limit import check_max_steps
 from rmgeco.rm.machine import RewardMachine
 
 TASKS = ("t1", "t2", "t3", "t4")

@@ -166,7 +166,7 @@ def test_bad_options_and_descriptions_are_named() -> None:
         craft_task({"task": "t11"}, 1)
     with pytest.raises(ValueError, match=r"map: 12; allowed: 0-10"):
         craft_task({"map": 12}, 1)
-    with pytest.raises(ValueError, match="max_steps: 0; give an int from 1"):
+    with pytest.raises(ValueError, match="max_steps: 0; give a positive number of steps"):
         craft_task({"max_steps": 0}, 1)
     with pytest.raises(ValueError, match="unknown option\\(s\\) 'objects'; allowed: map"):
         craft_task({"objects": {}}, 1)

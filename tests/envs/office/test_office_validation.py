@@ -10,8 +10,8 @@ import pytest
 
 from rmgeco.core.registry import make_task
 from rmgeco.envs.office import office_params
-from rmgeco.envs.office.env import MAX_STEPS
 from rmgeco.envs.office.spaces import OfficeTasksSpace
+from rmgeco.envs.step_limit import MAX_STEPS
 
 
 @pytest.mark.parametrize("value", [True, 1.5, 10.0, "10", None, 0, MAX_STEPS + 1])
