@@ -3,8 +3,8 @@
 ``env="taxi"`` (the default) measures Multi-Taxi with the Grid Navigation options of the paper
 (the 4x4 map, pickup only, one passenger, max_steps 100); ``env="office"`` the Office world
 of the published map (max_steps 1000); ``env="craft"`` the Craft world on map 1 (41 x 41,
-max_steps 1000). All three measurements use random actions and automatic resets, the same
-way for every world.
+max_steps 1000); ``env="water"`` the Water world from start state 1 (max_steps 600). All
+three measurements use random actions and automatic resets, the same way for every world.
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ from rmgeco.bench.record import significant
 from rmgeco.envs.craft import Craft, make_craft
 from rmgeco.envs.office import Office, make_office
 from rmgeco.envs.taxi import AutoReset, MultiTaxi, make_env
+from rmgeco.envs.water import Water, make_water
 
 GRID_NAVIGATION: dict[str, Any] = {
     "domain_map": "SMALL_4X4_RMGECO",
@@ -28,11 +29,13 @@ GRID_NAVIGATION: dict[str, Any] = {
 }
 OFFICE: dict[str, Any] = {"max_steps": 1000}
 CRAFT: dict[str, Any] = {"map": 1, "max_steps": 1000}
-OPTIONS = {"taxi": GRID_NAVIGATION, "office": OFFICE, "craft": CRAFT}
+WATER: dict[str, Any] = {"map": 1, "max_steps": 600}
+OPTIONS = {"taxi": GRID_NAVIGATION, "office": OFFICE, "craft": CRAFT, "water": WATER}
 """Each world's options, as its Gymnasium adapter takes them."""
 WORLDS = {"taxi": "Multi-Taxi, Grid Navigation on the 4x4 map (pickup only, 100 steps)",
           "office": "Office, the published map (1000 steps)",
-          "craft": "Craft, map 1 (41 x 41, 1000 steps)"}  # fmt: skip
+          "craft": "Craft, map 1 (41 x 41, 1000 steps)",
+          "water": "Water, start state 1 (12 balls, 600 steps)"}  # fmt: skip
 ORIGINAL_QUOTED: dict[str, Any] = {
     "steps_per_s_low": 3_300,
     "steps_per_s_high": 24_600,
@@ -44,17 +47,17 @@ ORIGINAL_QUOTED: dict[str, Any] = {
 """A quoted figure, not a measurement of this run (none exists for Office): a ratio to it
 compares two days, and can be several-fold off."""
 GYMNASIUM_IDS = {"taxi": "rmgeco/MultiTaxi-v0", "office": "rmgeco/Office-v0",
-                 "craft": "rmgeco/Craft-v0"}  # fmt: skip
-BenchedEnv = MultiTaxi | Office | Craft
+                 "craft": "rmgeco/Craft-v0", "water": "rmgeco/Water-v0"}  # fmt: skip
+BenchedEnv = MultiTaxi | Office | Craft | Water
 
 
 @dataclass(frozen=True)
 class EnvBenchConfig:
     """Sizes of the environment benchmark."""
 
-    env: Literal["taxi", "office", "craft"] = "taxi"
-    """World to measure: Multi-Taxi (Grid Navigation options), Office (published map) or
-    Craft (map 1)."""
+    env: Literal["taxi", "office", "craft", "water"] = "taxi"
+    """World to measure: Multi-Taxi (Grid Navigation options), Office (published map), Craft
+    (map 1) or Water (start state 1)."""
     batch_size: int = 4096
     """Environments stepped together in the batched measurement."""
     batched_steps: int = 500
@@ -186,8 +189,10 @@ def run_env_bench(config: EnvBenchConfig) -> dict[str, Any]:
         env, params = make_env(**GRID_NAVIGATION)
     elif config.env == "office":
         env, params = make_office(**OFFICE)
-    else:
+    elif config.env == "craft":
         env, params = make_craft(CRAFT["map"], CRAFT["max_steps"])
+    else:
+        env, params = make_water(WATER["map"], WATER["max_steps"])
     batched = round(batched_steps_per_s(env, params, config))
     single = round(single_steps_per_s(env, params, config))
     gymnasium = round(gymnasium_steps_per_s(config))

@@ -13,6 +13,7 @@ SECTIONS: dict[str, tuple[str, Callable[[dict[str, Any]], str]]] = {
     "env-taxi": ("Multi-Taxi environment", format_env_table),
     "env-office": ("Office environment", format_env_table),
     "env-craft": ("Craft environment", format_env_table),
+    "env-water": ("Water environment", format_env_table),
     "train": ("Training", format_table),
 }  # fmt: skip
 """Section name -> (heading, table of the command's JSON result)."""

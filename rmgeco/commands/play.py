@@ -1,11 +1,11 @@
 """``rmgeco play``: drive taxi 0 (``--env taxi``) on any map, or the agent of the Office
-world (``--env office``) or of the Craft world (``--env craft``), from the keyboard, one key
-per step.
+world (``--env office``), of the Craft world (``--env craft``) or of the Water world (``--env
+water``), from the keyboard, one key per step.
 
 Keys: arrows or w/a/s/d move; p pickup; o dropoff; space standby; e engine on; f engine off;
 r refuel; n new episode; q quit. After each key the map, the reward, the events and the return so far are shown.
-In the Office and Craft worlds (no reward of their own) the labels of the cell and those seen
-so far are shown instead.
+In the Office, Craft and Water worlds (no reward of their own) the letters reached and those
+seen so far are shown instead; in Water a key pushes the agent (space: no push).
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ from rmgeco.envs.craft import make_craft
 from rmgeco.envs.office import make_office
 from rmgeco.envs.taxi import make_env
 from rmgeco.envs.taxi.maps import map_names
+from rmgeco.envs.water import make_water
 
 KEY_ACTIONS = {
     "s": "south", "\x1b[B": "south", "w": "north", "\x1b[A": "north",
@@ -31,7 +32,7 @@ KEY_ACTIONS = {
 }  # fmt: skip
 GRID_KEY_ACTIONS = {
     "w": "up", "\x1b[A": "up", "d": "right", "\x1b[C": "right",
-    "s": "down", "\x1b[B": "down", "a": "left", "\x1b[D": "left",
+    "s": "down", "\x1b[B": "down", "a": "left", "\x1b[D": "left", " ": "none",
 }  # fmt: skip
 
 
@@ -39,11 +40,13 @@ GRID_KEY_ACTIONS = {
 class PlayConfig:
     """Options of an interactive session."""
 
-    env: Literal["taxi", "office", "craft"] = "taxi"
-    """World to play: Multi-Taxi, or the Office or Craft world (which read only max_steps,
-    seed and, Craft, craft_map)."""
+    env: Literal["taxi", "office", "craft", "water"] = "taxi"
+    """World to play: Multi-Taxi, or the Office, Craft or Water world (which read only
+    max_steps, seed and, Craft, craft_map, Water, water_map)."""
     craft_map: int = 1
     """The Craft world's map (0-10), with ``--env craft``."""
+    water_map: int = 1
+    """The Water world's start state (0-10), with ``--env water``."""
     map: str = "SMALL_4X4_RMGECO"
     """Built-in map to drive on (see the list in the error for an unknown name)."""
     num_passengers: int = 1
@@ -65,13 +68,16 @@ class PlayConfig:
         """Refuse an option the chosen world would ignore (Multi-Taxi's with the Office or
         Craft world, ``--craft-map`` with any other)."""
         reads = {"taxi": None, "office": ("max_steps", "seed"),
-                 "craft": ("max_steps", "seed", "craft_map")}[self.env]  # fmt: skip
+                 "craft": ("max_steps", "seed", "craft_map"),
+                 "water": ("max_steps", "seed", "water_map")}[self.env]  # fmt: skip
+        maps = ("craft_map", "water_map")
         ignored = [f for f in dataclasses.fields(self)
                    if f.name != "env" and getattr(self, f.name) != f.default
-                   and (f.name == "craft_map" if reads is None else f.name not in reads)]  # fmt: skip
+                   and (f.name in maps if reads is None else f.name not in reads)]  # fmt: skip
         if ignored:
             flags = ", ".join(f"--{f.name.replace('_', '-')}" for f in ignored)
-            world = {"taxi": "Multi-Taxi", "office": "the Office world", "craft": "the Craft world"}
+            world = {"taxi": "Multi-Taxi", "office": "the Office world",
+                     "craft": "the Craft world", "water": "the Water world"}  # fmt: skip
             named = [f"--{name.replace('_', '-')}" for name in reads or ()]
             read = f"{', '.join(named[:-1])} and {named[-1]}" if named else "the taxi options"
             raise ValueError(f"{flags}: not read by {world[self.env]} (--env {self.env}), which "
@@ -86,9 +92,9 @@ def action_for(key: str, names: list[str], keys: Mapping[str, str] = KEY_ACTIONS
 
 def play(config: PlayConfig, keys: Iterable[str], show: Callable[[str], None] = print) -> float:
     """Run a session on a stream of keys; returns the return of the last episode (0 in the
-    Office and Craft worlds, which pay no reward of their own)."""
+    Office, Craft and Water worlds, which pay no reward of their own)."""
     config.check_used()
-    if config.env in ("office", "craft"):
+    if config.env in ("office", "craft", "water"):
         play_grid(config, keys, show)
         return 0.0
     if config.map not in map_names():
@@ -138,19 +144,21 @@ def play(config: PlayConfig, keys: Iterable[str], show: Callable[[str], None] = 
 def play_grid(
     config: PlayConfig, keys: Iterable[str], show: Callable[[str], None] = print
 ) -> list[str]:
-    """Drive the Office or Craft agent (``config.env``) on a stream of keys; returns the
-    letters seen in the last episode, in order (a repeat on the same cell counted once)."""
-    world: tuple[Any, Any] = (
-        make_craft(config.craft_map, config.max_steps) if config.env == "craft"
-        else make_office(max_steps=config.max_steps)
-    )  # fmt: skip
-    env, params = world
+    """Drive the Office, Craft or Water agent (``config.env``) on a stream of keys; returns
+    the letters seen in the last episode, in order (a grid world's repeat on the same cell
+    counted once; Water's labels are contacts that began)."""
+    worlds: dict[str, Callable[[], tuple[Any, Any]]] = {
+        "craft": lambda: make_craft(config.craft_map, config.max_steps),
+        "water": lambda: make_water(config.water_map, config.max_steps),
+        "office": lambda: make_office(max_steps=config.max_steps),
+    }
+    env, params = worlds[config.env]()
     letters = env.propositions()
     names, step, labels = env.action_names(), jax.jit(env.step), jax.jit(env.labels)
     key = jax.random.key(config.seed)
     _, state = env.reset(key, params)
     seen: list[str] = []
-    keys_help = "w up, d right, s down, a left (or arrows)"
+    keys_help = "w up, d right, s down, a left (or arrows)" + (", space none" * ("none" in names))
     show(f"{env.render(state, params)}\nkeys: {keys_help}; q quits, n restarts")
     for pressed in keys:
         if pressed == "q":
@@ -169,8 +177,11 @@ def play_grid(
             continue
         _, next_state, _, _, truncated, _ = step(key, state, action, params)
         here = [letters[i] for i, flag in enumerate(labels(next_state, params)) if flag]
-        # Bumping into a wall on an object's cell is no new visit.
-        if here and bool((next_state.position != state.position).any()):
+        # Bumping into a wall on an object's cell is no new visit (grid worlds).
+        moved = not hasattr(state, "position") or bool(
+            (next_state.position != state.position).any()
+        )
+        if here and moved:
             seen += here
         state = next_state
         show(f"{env.render(state, params)}\n{names[action]}: seen {' '.join(seen) or '-'}")

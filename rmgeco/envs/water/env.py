@@ -51,8 +51,10 @@ def water_params(world: WaterWorld | int = 1, max_steps: int = DEFAULT_MAX_STEPS
 
 def _touching(positions: jax.Array) -> jax.Array:
     """bool[12]: which balls the agent touches (centres at most 30 apart)."""
-    gaps = positions[1:] - positions[0]
-    return jnp.sum(gaps * gaps, axis=-1) <= CONTACT * CONTACT
+    # Per axis, not a sum over the last axis of 2: XLA's CPU reductions over tiny axes are
+    # slow (this and the label's slices doubled the batched steps/s).
+    dx, dy = positions[1:, 0] - positions[0, 0], positions[1:, 1] - positions[0, 1]
+    return dx * dx + dy * dy <= CONTACT * CONTACT
 
 
 @dataclass(frozen=True)
@@ -134,8 +136,9 @@ class Water:
         positions = jnp.clip(positions, RADIUS, BOX - RADIUS)
         velocities = jnp.where(out, -velocities, velocities)
         contacts = _touching(positions)
-        # Balls come in colour order (a, a, b, b, ...): a reshape groups them by colour.
-        began = (contacts & ~state.contacts).reshape(len(PROPOSITIONS), -1).any(axis=1)
+        # Balls come in colour pairs (a, a, b, b, ...): even and odd balls, colour by colour.
+        new = contacts & ~state.contacts
+        began = new[0::2] | new[1::2]
         time = state.time + 1
         state = WaterState(positions, velocities, contacts, began, time)
         obs = self.observation(state)

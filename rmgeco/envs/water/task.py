@@ -12,8 +12,8 @@ return is 1 on success and 0 otherwise. Options: ``task`` (t1-t10, default t1), 
 start state, 0-10, default 1) and ``max_steps`` (default 600); a context's description may
 set ``task`` and ``map``.
 
-The world is continuous, so no search gives an exact optimum: ``return_bounds`` is None, and
-learning studies normalise by the best episode seen, as the published protocol does.
+The world is continuous, so no search gives an exact optimum: ``return_bounds`` is None (the
+published protocol normalises by the best episode of any run instead).
 """
 
 from __future__ import annotations
@@ -100,8 +100,8 @@ class WaterTask(MachinePaid):
     def describe_optimum(self, context: Context) -> str:
         """What ``rmgeco rm show`` says of the optimum: that there is none to search."""
         task = context.description.get("task", self.options.get("task", "t1"))
-        return (f"{task}: no exact optimum (a continuous world); studies normalise by the best "
-                "episode seen")  # fmt: skip
+        return (f"{task}: no exact optimum (a continuous world; the published protocol "
+                "normalises by the best episode of any run)")  # fmt: skip
 
 
 def water_task(options: Mapping[str, Any], resolution: Resolution) -> WaterTask:

@@ -34,6 +34,7 @@ DT = 0.1
 PROPOSITIONS = ("a", "b", "c", "d", "e", "f")
 """The labels, one per ball colour: a red, b green, c blue, d yellow, e cyan, f magenta."""
 BALLS_PER_COLOUR = 2
+"""Two balls per colour, next to each other (``Water.step`` reads the pairs)."""
 BALL_COLOURS = np.repeat(np.arange(len(PROPOSITIONS)), BALLS_PER_COLOUR)
 """int[12]: ball i's colour (index into :data:`PROPOSITIONS`)."""
 NUM_BALLS = len(BALL_COLOURS)
