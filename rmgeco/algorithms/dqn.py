@@ -1,7 +1,8 @@
 """DQN: its hyperparameters (:class:`DQNConfig`, the presets ``DEFAULT``, ``PAPER``,
-``OFFICE``), its update as pure functions (``init``, ``loss``, ``update``) and the
+``OFFICE``, ``WATER``), its update as pure functions (``init``, ``loss``, ``update``) and the
 algorithm over the shared loop (:class:`DQN`, a replay buffer updated every
-``train_interval`` env steps), registered as ``dqn``, ``dqn-paper`` and ``dqn-office``.
+``train_interval`` env steps), registered as ``dqn``, ``dqn-paper``, ``dqn-office`` and
+``dqn-water``.
 
 Every function is jittable and ``vmap``-able over seeds; the network and config are static.
 Targets and losses come from rlax (``q_learning``, ``double_q_learning``, ``huber_loss``),
@@ -115,6 +116,9 @@ class DQNConfig:
     """Double DQN: the online network picks the next action, the target network values it."""
     dueling: bool = False
     """Dueling head: Q = V + A - mean(A)."""
+    dueling_hidden: tuple[int, ...] = ()
+    """With ``dueling``: each stream's own ReLU layers after ``q_hidden`` (``()``: V and A
+    are linear in the last hidden layer)."""
     reward_scale: float = 0.01
     """The env's rewards are multiplied by this for learning only (evaluation reports raw
     returns); with RS, ``TrainConfig.rm_reward_scale`` scales the RM's rewards instead."""
@@ -134,9 +138,16 @@ class DQNConfig:
             nonnegative_counts=("epsilon_decay_steps", "learning_starts"),
             fractions=("gamma", "epsilon_start", "epsilon_end"),
             positive=("learning_rate", "max_grad_norm"), finite=("reward_scale",),
-            widths=("obs_hidden", "q_hidden"),
+            widths=("obs_hidden", "q_hidden", "dueling_hidden"),
         )  # fmt: skip
         check_decay("dqn", self.epsilon_start, self.epsilon_end)
+        if self.dueling_hidden and not self.dueling:
+            raise ValueError(f"dqn dueling_hidden={self.dueling_hidden!r} without dueling: the "
+                             "layers are the dueling streams'; set dueling=True or leave it "
+                             "empty")  # fmt: skip
+        if not self.obs_hidden and self.encoder != "mlp":
+            raise ValueError(f"dqn obs_hidden=() with encoder {self.encoder!r}: only the mlp "
+                             "encoder passes the observation on as it is; give its widths")  # fmt: skip
         if self.batch_size > self.buffer_size:
             raise ValueError(f"dqn batch_size={self.batch_size} above buffer_size="
                              f"{self.buffer_size}: a batch is drawn from the buffer; give a "
@@ -153,6 +164,21 @@ PAPER = dataclasses.replace(
 )
 OFFICE = dataclasses.replace(DEFAULT, gamma=0.9)
 """``DEFAULT`` with the Office protocol's discount, 0.9 (``reference/office-world-facts.md``)."""
+WATER = DQNConfig(
+    learning_rate=1e-5, batch_size=32, gamma=0.9, epsilon_start=1.0, epsilon_end=0.01,
+    epsilon_decay_steps=200_000, target_update_interval=100, train_interval=1,
+    learning_starts=1000, buffer_size=50_000, loss="huber", max_grad_norm=10.0,
+    double_dqn=True, dueling=True, dueling_hidden=(256,), reward_scale=1.0,
+    obs_hidden=(), q_hidden=(1024, 1024, 1024),
+)  # fmt: skip
+"""The reward-machine literature's Water DQN (baselines' deepq as ``reward_machines`` runs
+it): double DQN, a dueling head with one 256 ReLU layer per stream on 3 x 1024 ReLU layers
+that read the observation with AS (and GECO) appended, Adam 1e-5, Huber, clip 10, replay
+50,000, batch 32, learning from step 1000, a gradient step every env step, the target copied
+every 100, epsilon 1.0 -> 0.01 over the first 10 % of its 2,000,000 steps, gamma 0.9. With
+CRM the reference multiplies buffer and batch by the machines' states (77 in the multi-task
+protocol, 3 in the single); set ``buffer_size`` and ``batch_size`` for that. Time-outs are
+bootstrapped here (``bootstrap_on_truncation``), where the reference's plain runs end them."""
 
 
 class DQNState(struct.PyTreeNode):
@@ -170,7 +196,8 @@ InputsFn = Callable[[Any, Transition], tuple[Inputs, Inputs]]
 def make_network(config: DQNConfig, num_actions: int, encoder: nn.Module | None = None) -> QNetwork:
     """The Q-network ``config`` describes; pass ``encoder`` to plug in your own extractor."""
     encoder = encoder if encoder is not None else make_encoder(config.encoder, config.obs_hidden)
-    return QNetwork(num_actions, encoder, hidden=config.q_hidden, dueling=config.dueling)
+    return QNetwork(num_actions, encoder, hidden=config.q_hidden, dueling=config.dueling,
+                    stream_hidden=config.dueling_hidden)  # fmt: skip
 
 
 def init(
@@ -405,6 +432,6 @@ def build(config: DQNConfig, freeze_embedding: bool = False) -> DQN:
 ALGORITHM = AlgorithmSpec(
     name="dqn", summary="DQN (SB3's schedule; double DQN and a dueling head optional)",
     config=DQNConfig, build=build, supports=Supports(geco=True, counterfactual=True),
-    presets={"dqn": DEFAULT, "dqn-paper": PAPER, "dqn-office": OFFICE},
+    presets={"dqn": DEFAULT, "dqn-paper": PAPER, "dqn-office": OFFICE, "dqn-water": WATER},
 )  # fmt: skip
 """DQN's registration (:data:`rmgeco.algorithms.ALGORITHMS`)."""

@@ -78,10 +78,14 @@ class MixedEncoder(nn.Module):
 
 
 def make_encoder(kind: str, hidden: Sequence[int] = (32, 32, 32)) -> nn.Module:
-    """The encoder named ``kind`` ('mlp', 'cnn' or 'mixed'); ``hidden`` sizes the MLP."""
-    features = hidden[-1]
+    """The encoder named ``kind`` ('mlp', 'cnn' or 'mixed'); ``hidden`` sizes the MLP (for
+    'mlp', ``()`` passes the observation on as it is, as float32)."""
     if kind == "mlp":
         return MLPEncoder(hidden=tuple(hidden))
+    if not hidden:
+        raise ValueError(f"encoder {kind!r}: its feature size is the last obs_hidden width; "
+                         "give at least one")  # fmt: skip
+    features = hidden[-1]
     if kind == "cnn":
         return CNNEncoder(features=features)
     if kind == "mixed":
@@ -147,6 +151,9 @@ class QNetwork(nn.Module):
     encoder: nn.Module
     hidden: Sequence[int] = (64, 64)
     dueling: bool = False
+    stream_hidden: Sequence[int] = ()
+    """With ``dueling``: ReLU layers of each stream's own (value and advantage) before its
+    output (the reward-machine literature's Water network: one of 256)."""
     layer_norm: bool = False
     """LayerNorm before each hidden layer's ReLU (PQN)."""
 
@@ -168,6 +175,11 @@ class QNetwork(nn.Module):
         if not self.dueling:
             return nn.Dense(self.num_actions)(x)
         # Dueling (Wang et al. 2016): the mean-subtracted advantage makes V identifiable.
-        value = nn.Dense(1, name="value")(x)
-        advantage = nn.Dense(self.num_actions, name="advantage")(x)
+        value = nn.Dense(1, name="value")(self._stream(x, "value"))
+        advantage = nn.Dense(self.num_actions, name="advantage")(self._stream(x, "advantage"))
         return value + advantage - advantage.mean(axis=-1, keepdims=True)
+
+    def _stream(self, x: jax.Array, name: str) -> jax.Array:
+        for index, width in enumerate(self.stream_hidden):
+            x = nn.relu(nn.Dense(width, name=f"{name}_hidden_{index}")(x))
+        return x

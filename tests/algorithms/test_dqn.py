@@ -77,11 +77,52 @@ def test_default_preset_differs_from_paper_only_where_documented():
     assert DEFAULT.bootstrap_on_truncation and DEFAULT.buffer_size == 50_000
 
 
+def test_water_preset_is_the_reference_water_dqn_and_its_network_computes_it() -> None:
+    water = config.algo_preset("dqn-water")
+    assert water is dqn.WATER
+    assert (water.learning_rate, water.batch_size, water.buffer_size, water.gamma) == (
+        1e-5, 32, 50_000, 0.9)  # fmt: skip
+    assert (water.learning_starts, water.train_interval, water.target_update_interval) == (
+        1000, 1, 100)  # fmt: skip
+    assert (water.epsilon_start, water.epsilon_end, water.epsilon_decay_steps) == (
+        1.0, 0.01, 200_000)  # fmt: skip
+    assert water.double_dqn and water.dueling and water.loss == "huber"
+    network = dqn.make_network(water, 5)
+    obs, abstract = jax.random.normal(KEY, (4, 52)), jnp.eye(5)[jnp.array([0, 1, 2, 3])]
+    params = network.init(KEY, obs, abstract, None)
+    layers = params["params"]
+    assert [layers[f"Dense_{i}"]["kernel"].shape for i in range(3)] == [
+        (57, 1024), (1024, 1024), (1024, 1024)]  # fmt: skip
+    assert layers["value_hidden_0"]["kernel"].shape == (1024, 256)
+    assert layers["advantage"]["kernel"].shape == (256, 5)
+
+    def dense(x, name):
+        return x @ np.asarray(layers[name]["kernel"]) + np.asarray(layers[name]["bias"])
+
+    x = np.concatenate([np.asarray(obs), np.asarray(abstract)], axis=1)
+    for i in range(3):
+        x = np.maximum(dense(x, f"Dense_{i}"), 0)
+    value = dense(np.maximum(dense(x, "value_hidden_0"), 0), "value")
+    advantage = dense(np.maximum(dense(x, "advantage_hidden_0"), 0), "advantage")
+    expected = value + advantage - advantage.mean(axis=1, keepdims=True)
+    q = network.apply(params, obs, abstract, None)
+    np.testing.assert_allclose(np.asarray(q), expected, rtol=2e-4, atol=2e-5)
+
+
+def test_stream_layers_need_a_dueling_head_and_a_bare_observation_an_mlp() -> None:
+    with pytest.raises(ValueError, match=r"dueling_hidden=\(256,\) without dueling"):
+        DQNConfig(dueling_hidden=(256,))
+    with pytest.raises(ValueError, match="obs_hidden=\\(\\) with encoder 'cnn'"):
+        DQNConfig(obs_hidden=(), encoder="cnn")
+    with pytest.raises(ValueError, match="dueling_hidden"):
+        DQNConfig(dueling=True, dueling_hidden=(0,))
+
+
 def test_preset_lookup_and_error_names_allowed():
     assert config.algo_preset("dqn-paper") is PAPER and config.algo_preset("dqn") is DEFAULT
     assert config.algo_preset_name(dataclasses.replace(PAPER, gamma=0.99)) == "dqn-paper"
     assert config.algo_preset_name(dataclasses.replace(PAPER, gamma=0.5)) is None
-    with pytest.raises(ValueError, match="allowed: dqn, dqn-paper, dqn-office, qlearning, pqn"):
+    with pytest.raises(ValueError, match="allowed: dqn, dqn-paper, dqn-office, dqn-water, qlearning, pqn"):
         config.algo_preset("fast")
 
 
