@@ -122,7 +122,9 @@ def test_preset_lookup_and_error_names_allowed():
     assert config.algo_preset("dqn-paper") is PAPER and config.algo_preset("dqn") is DEFAULT
     assert config.algo_preset_name(dataclasses.replace(PAPER, gamma=0.99)) == "dqn-paper"
     assert config.algo_preset_name(dataclasses.replace(PAPER, gamma=0.5)) is None
-    with pytest.raises(ValueError, match="allowed: dqn, dqn-paper, dqn-office, dqn-water, qlearning, pqn"):
+    with pytest.raises(
+        ValueError, match="allowed: dqn, dqn-paper, dqn-office, dqn-water, qlearning, pqn"
+    ):
         config.algo_preset("fast")
 
 
