@@ -1,5 +1,5 @@
 """The ``rmgeco`` command: ``rmgeco play | train | reproduce | transfer | plot | latent |
-bench env|train | demo | rm show | contexts sample``."""
+bench env|train|study | demo | rm show | contexts sample``."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ COMMANDS = {
     "transfer": "a custom transfer study: `rmgeco transfer --setting gn --variants AS+RS ...`",
     "plot": "draw a study's curves and metrics: `rmgeco plot runs/fig3`",
     "latent": "pictures of a trained agent's latent space: `rmgeco latent runs/train`",
-    "bench": "throughput benchmarks: `rmgeco bench env|train [--json]`",
+    "bench": "throughput benchmarks: `rmgeco bench env|train|study [--json]`",
     "demo": "a scripted episode on the paper's 4x4 map, printed with its return",
     "rm": "reward machines: `rmgeco rm show --setting gn --resolution 2 [--out rm.png]`",
     "contexts": "context sets: `rmgeco contexts sample --space obstacles --out contexts.json`",
@@ -69,6 +69,8 @@ BENCH = {
     "env": "environment steps per second: the batched JAX env, one env, the Gymnasium adapter",
     "train": "training steps per second: plain, AS+RS, AS+RS+GECO with DQN and PQN, and the "
     "SB3 baseline",
+    "study": "a learning study's size: FLOPs per env step of each variant, in all, and the "
+    "wall times they project on this CPU and on one GPU",
 }
 RM = {"show": "print a task's reward machine (edges, formulas, rewards, shaped rewards, "
               "potentials, the optimum) and draw it"}  # fmt: skip
@@ -86,7 +88,7 @@ def _record_flag(args: list[str]) -> tuple[list[str], Path | None]:
 
 
 def _bench(args: list[str]) -> int:
-    usage = "usage: rmgeco bench {env,train} [--json] [--record PAGE] [options]"
+    usage = "usage: rmgeco bench {env,train,study} [--json] [--record PAGE] [options]"
     if (status := _subcommand("bench", args, BENCH, usage)) is not None:
         return status
     # Split the work over one XLA host device per core; the flag must precede JAX's start.
@@ -110,6 +112,18 @@ def _bench(args: list[str]) -> int:
             "the table as the page's train section (docs/benchmarks.md).",
         )  # fmt: skip
         result, name = run_train_bench(train_config), "train"
+    elif args[0] == "study":
+        from rmgeco.bench.study_flops import StudyFlopsConfig, run_study_flops
+
+        study_config = tyro.cli(
+            StudyFlopsConfig, args=rest, prog="rmgeco bench study",
+            description="A learning study's floating-point work per variant (XLA's count) "
+            "and the wall times it projects at this CPU's matmul peak and at a GPU rate; "
+            "--json prints one JSON object, --record PAGE also writes the table as the "
+            "page's study-PRESET section (docs/benchmarks.md).",
+        )  # fmt: skip
+        result = run_study_flops(study_config)
+        name = f"study-{study_config.preset}" + ("-quick" * study_config.quick)
     else:
         from rmgeco.bench.env_bench import EnvBenchConfig, check_sizes, run_env_bench
 
@@ -121,7 +135,8 @@ def _bench(args: list[str]) -> int:
         )  # fmt: skip
         check_sizes(config)
         result, name = run_env_bench(config), f"env-{config.env}"
-    title, table = SECTIONS[name]
+    # Any study preset can be sized; the page's sections are the Water ones.
+    title, table = SECTIONS.get(name) or (f"{name}: size", SECTIONS["study-water"][1])
     print(json.dumps(result) if as_json else table(result))
     if page is not None:
         write_section(page, make_record(name, title, ["bench", *args], result), table)

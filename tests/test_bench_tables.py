@@ -64,6 +64,30 @@ def test_the_craft_world_is_measured_like_the_others(capsys: pytest.CaptureFixtu
     assert '`gymnasium.make("rmgeco/Craft-v0")`' in table and "Quoted" not in table
 
 
+def test_the_water_world_is_measured_like_the_others(capsys: pytest.CaptureFixture) -> None:
+    assert main(["bench", "env", "--env", "water", *SIZES]) == 0
+    table = capsys.readouterr().out
+    assert table.startswith("Water, start state 1 (12 balls, 600 steps): random actions")
+    assert '`gymnasium.make("rmgeco/Water-v0")`' in table
+
+
+def test_bench_study_counts_each_variants_flops_and_projects_them(capsys) -> None:
+    assert main(["bench", "study", "--preset", "office-crm", "--gpu-tflops", "2", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    rows = {row["variant"]: row for row in result["variants"]}
+    assert [row["variant"] for row in result["variants"]] == ["plain", "RS", "CRM", "CRM+RS"]
+    assert rows["RS"]["flops_per_step"] == pytest.approx(rows["plain"]["flops_per_step"], rel=0.01)
+    assert rows["plain"]["flops_per_step"] > 0
+    assert rows["CRM"]["flops_per_step"] > rows["plain"]["flops_per_step"]  # its 4 rows a step
+    for row in rows.values():
+        assert row["total_flops"] == pytest.approx(row["flops_per_step"] * 60 * 100_000)
+        assert row["gpu_seconds"] == pytest.approx(row["total_flops"] / 2e12)
+        assert row["cpu_seconds"] == pytest.approx(
+            row["total_flops"] / (result["cpu_peak_gflops"] * 1e9))  # fmt: skip
+    assert main(["bench", "study", "--preset", "smoke"]) == 2
+    assert "preset 'smoke' is a transfer experiment" in capsys.readouterr().err
+
+
 def test_a_page_that_cannot_be_written_is_refused_before_measuring(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -12,10 +12,12 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from rmgeco.algorithms import algo_preset as config_of
 from rmgeco.algorithms.qlearning import QLearningConfig
 from rmgeco.cli import main
 from rmgeco.experiments.learning import (
     LearningStudy,
+    best_rates,
     optimal_rates,
     percentile_rows,
     run_learning_study,
@@ -175,3 +177,53 @@ def test_a_grouped_learning_study_scores_each_group_by_its_own_optima(tmp_path: 
     assert {(r["seed"], r["group"]) for r in rows} == {("0", "0"), ("1", "1")}
     rates = [optimal_rates(g) for g in study.context_groups()]
     assert not np.array_equal(rates[0], rates[1])  # two maps, two optima per task
+
+
+def test_without_an_exact_optimum_the_best_episode_of_the_study_normalises() -> None:
+    rows = [{**_row("A", 0, 0, 0, 1.0, 50), "group": 0},  # 1/50: group 0's best on context 0
+            {**_row("B", 1, 0, 0, 1.0, 80), "group": 0},
+            {**_row("A", 2, 0, 0, 1.0, 100), "group": 1},
+            {**_row("B", 2, 0, 1, 0.0, 600), "group": 1}]  # fmt: skip
+    best = best_rates(rows, 2, 2)
+    assert best[0, 0] == pytest.approx(1 / 50) and best[1, 0] == pytest.approx(1 / 100)
+    assert np.isinf(best[0, 1]) and np.isinf(best[1, 1])  # never rewarded: scores 0
+    curves = score_curves(rows, best)
+    assert curves["B"][1][:, 0].tolist() == pytest.approx([50 / 80, 0.0])
+    assert optimal_rates(get_preset("water").context_groups()[0]) is None
+
+
+def test_the_water_presets_are_the_published_protocol_and_quick_fits_the_cpu() -> None:
+    study = get_preset("water")
+    assert (study.train.num_seeds, study.train.total_steps, study.groups) == (
+        20, 2_000_000, tuple(f"map={i}" for i in range(1, 11)))  # fmt: skip
+    assert study.train.algo == config_of("dqn-water") and study.train.algo.crm_scales_replay
+    assert [study.train_config(v).counterfactual for v in study.variants] == [
+        False, False, True, True]  # fmt: skip
+    assert all(study.train_config(v).abstract_state for v in study.variants)
+    assert study.train.abstract_state_kind == "machine_state"
+    assert sorted(c.description["task"] for c in study.context_groups()[3].source) == sorted(
+        f"t{i}" for i in range(1, 11))  # fmt: skip
+    single = get_preset("water-single")
+    assert [[c.description for c in g.source] for g in single.context_groups()] == [
+        [{"task": "t10"}]] * 10  # fmt: skip
+    quick = get_preset("water", quick_run=True)
+    assert (quick.groups, quick.train.num_seeds, quick.train.total_steps) == (
+        ("map=1", "map=2"), 4, 500_000)  # fmt: skip
+    assert quick.train.algo.q_hidden == (128, 128) and quick.variants == study.variants
+    assert not quick.train.algo.crm_scales_replay
+
+
+def test_a_water_study_scores_by_its_best_episode(tmp_path: Path) -> None:
+    tiny = dataclasses.replace(config_of("dqn-water"), q_hidden=(16,), dueling_hidden=(8,),
+                               learning_starts=50, epsilon_decay_steps=200)  # fmt: skip
+    study = dataclasses.replace(
+        get_preset("water-single"), groups=("map=1", "map=2"), variants=("AS+CRM",),
+        train=dataclasses.replace(get_preset("water").train, algo=tiny, num_seeds=2,
+                                  total_steps=600, eval_interval=300, progress=False))  # fmt: skip
+    text = run_learning_study(study, tmp_path / "study", report=lambda _: None)
+    assert "the best rewarded greedy episode's of any variant and seed" in text
+    rows = list(csv.DictReader((tmp_path / "study" / "evals.csv").open()))
+    assert {(r["seed"], r["group"]) for r in rows} == {("0", "0"), ("1", "1")}
+    metrics = list(csv.DictReader((tmp_path / "study" / "metrics.csv").open()))
+    scores = [float(r["value"]) for r in metrics if r["metric"] == "score"]
+    assert scores and all(0.0 <= v <= 1.0 for v in scores)  # 1: the study's best episode

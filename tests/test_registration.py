@@ -161,7 +161,9 @@ def test_help_lists_what_is_registered(registered, command, capsys) -> None:
     assert "line (a five-cell line): tasks ends; context spaces orders" in text
     assert "taxi (" in text and "office (" in text
     if command[0] in ("train", "transfer", "reproduce"):
-        assert "small-dqn: a user's DQN" in text and "dqn, dqn-paper, dqn-office:" in text
+        assert (
+            "small-dqn: a user's DQN" in text and "dqn, dqn-paper, dqn-office, dqn-water:" in text
+        )
 
 
 def test_algo_name_help_lists_its_own_fields(registered, capsys) -> None:

@@ -8,7 +8,7 @@ import pytest
 
 from rmgeco.algorithms.dqn import PAPER
 from rmgeco.bench import train_bench
-from rmgeco.bench.roofline import compiled_flops, matmul_peak_gflops, step_flops
+from rmgeco.bench.roofline import compiled_flops, matmul_peak_gflops, step_flops, update_period
 from rmgeco.bench.train_bench import TrainBenchConfig, format_table, run_train_bench
 from rmgeco.envs.taxi.spaces import get_context_space
 from rmgeco.training.setup import encode_bank, make_setup
@@ -25,10 +25,20 @@ def contexts():
     return get_context_space("obstacles").sample("gn", 2, 1, seed=0, resolution=1)
 
 
-def _setup(contexts, **mods):
-    config = TrainConfig(algo=PAPER, progress=False, **mods)
+def _setup(contexts, algo=PAPER, **mods):
+    config = TrainConfig(algo=algo, progress=False, **mods)
     setup, source, _ = make_setup(config, contexts, ("source",))
     return setup, source
+
+
+@pytest.mark.parametrize(("train_interval", "learning_starts"), [(4, 0), (1, 1000), (4, 10)])
+def test_the_update_period_is_the_steady_one_after_learning_starts(
+    contexts, train_interval, learning_starts
+):
+    algo = dataclasses.replace(PAPER, train_interval=train_interval,
+                               learning_starts=learning_starts)  # fmt: skip
+    setup, _ = _setup(contexts, algo=algo)
+    assert update_period(setup) == train_interval  # not the first update's step (1001)
 
 
 @pytest.mark.slow

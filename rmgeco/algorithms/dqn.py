@@ -76,7 +76,7 @@ from rmgeco.algorithms.protocol import AlgorithmSpec, Featurize, NetworkSpec, Su
 from rmgeco.algorithms.q_functions import optimizer, q_values
 from rmgeco.algorithms.replay_buffer import Transition
 from rmgeco.field_checks import check_decay, check_fields
-from rmgeco.nn.networks import QNetwork, check_encoder_fits, make_encoder
+from rmgeco.nn.networks import PerStateQNetwork, QNetwork, check_encoder_fits, make_encoder
 
 EncoderKind = Literal["mlp", "cnn", "mixed"]
 LossKind = Literal["huber", "l2"]
@@ -124,6 +124,10 @@ class DQNConfig:
     returns); with RS, ``TrainConfig.rm_reward_scale`` scales the RM's rewards instead."""
     bootstrap_on_truncation: bool = True
     """Bootstrap the TD target through truncation (timeouts); False treats them as terminal."""
+    crm_scales_replay: bool = False
+    """With CRM, ``buffer_size`` and ``batch_size`` count env steps of K counterfactual rows
+    each: the buffer holds buffer_size x K rows and a batch is batch_size x K (the reference's
+    deep CRM; K is 77 in Water's multi-task protocol, 3 in its single task)."""
     obs_hidden: tuple[int, ...] = (32, 32, 32)
     """Layer widths of the observation encoder's MLP (the last is the feature size)."""
     q_hidden: tuple[int, ...] = (64, 64)
@@ -169,15 +173,15 @@ WATER = DQNConfig(
     epsilon_decay_steps=200_000, target_update_interval=100, train_interval=1,
     learning_starts=1000, buffer_size=50_000, loss="huber", max_grad_norm=10.0,
     double_dqn=True, dueling=True, dueling_hidden=(256,), reward_scale=1.0,
-    obs_hidden=(), q_hidden=(1024, 1024, 1024),
+    obs_hidden=(), q_hidden=(1024, 1024, 1024), crm_scales_replay=True,
 )  # fmt: skip
 """The reward-machine literature's Water DQN (baselines' deepq as ``reward_machines`` runs
 it): double DQN, a dueling head with one 256 ReLU layer per stream on 3 x 1024 ReLU layers
 that read the observation with AS (and GECO) appended, Adam 1e-5, Huber, clip 10, replay
 50,000, batch 32, learning from step 1000, a gradient step every env step, the target copied
-every 100, epsilon 1.0 -> 0.01 over the first 10 % of its 2,000,000 steps, gamma 0.9. With
-CRM the reference multiplies buffer and batch by the machines' states (77 in the multi-task
-protocol, 3 in the single); set ``buffer_size`` and ``batch_size`` for that. Time-outs are
+every 100, epsilon 1.0 -> 0.01 over the first 10 % of its 2,000,000 steps, gamma 0.9; with
+CRM, buffer and batch times the counterfactual rows per step (``crm_scales_replay``, as the
+reference multiplies them by the machines' states: 77 multi-task, 3 single). Time-outs are
 bootstrapped here (``bootstrap_on_truncation``), where the reference's plain runs end them."""
 
 
@@ -198,6 +202,16 @@ def make_network(config: DQNConfig, num_actions: int, encoder: nn.Module | None 
     encoder = encoder if encoder is not None else make_encoder(config.encoder, config.obs_hidden)
     return QNetwork(num_actions, encoder, hidden=config.q_hidden, dueling=config.dueling,
                     stream_hidden=config.dueling_hidden)  # fmt: skip
+
+
+def make_state_networks(config: DQNConfig, num_actions: int, slots: int) -> PerStateQNetwork:
+    """QRM's networks: per slot, an MLP of ``obs_hidden`` then ``q_hidden`` ReLU layers over
+    the observation (symbolic: the mlp encoder; no dueling head)."""
+    if config.encoder != "mlp" or config.dueling:
+        raise ValueError(f"QRM's per-state networks are MLPs on a vector with a plain head: "
+                         f"encoder {config.encoder!r}, dueling {config.dueling}; give "
+                         "--algo.encoder mlp --algo.no-dueling")  # fmt: skip
+    return PerStateQNetwork(num_actions, slots, hidden=(*config.obs_hidden, *config.q_hidden))
 
 
 def init(
@@ -347,6 +361,8 @@ class DQN:
         if spec.observation is not None:
             encoder = self.config.encoder
             check_encoder_fits(encoder, spec.observation, f"--algo.encoder {encoder}")
+        if spec.num_state_networks is not None:  # QRM
+            return make_state_networks(self.config, spec.num_actions, spec.num_state_networks)
         return make_network(self.config, spec.num_actions)
 
     def init(
@@ -354,11 +370,12 @@ class DQN:
         embed_params: Any,
     ) -> DQNAgent:  # fmt: skip
         learner = init(key, network, self.config, inputs, embed_params, self.freeze_embedding)
-        extras = dict(example.extras or {})
+        extras, rows = dict(example.extras or {}), 1
         if "valid" in extras:  # CRM's batch: the buffer stores its rows
-            extras.pop("valid")
+            rows = int(extras.pop("valid").shape[0])
             example = jax.tree.map(lambda leaf: leaf[0], example.replace(extras=extras))
-        return DQNAgent(learner, buffer.init(example, self.config.buffer_size))
+        scale = rows if self.config.crm_scales_replay else 1
+        return DQNAgent(learner, buffer.init(example, self.config.buffer_size * scale))
 
     def act(
         self, key: jax.Array, agent: DQNAgent, network: nn.Module, inputs: Inputs,
@@ -383,7 +400,9 @@ class DQN:
         featurize: Featurize,
     ) -> tuple[DQNAgent, dict[str, jax.Array]]:  # fmt: skip
         sample_key, dropout_key = keys
-        batch = buffer.sample(agent.buffer, sample_key, self.config.batch_size)
+        # A buffer scaled for CRM (crm_scales_replay) scales the batch alike: static shapes.
+        scale = agent.buffer.capacity // self.config.buffer_size
+        batch = buffer.sample(agent.buffer, sample_key, self.config.batch_size * scale)
         target = agent.learner.target_params.embed
         nodes = getattr(featurize, "target_nodes", None)
 
@@ -431,7 +450,8 @@ def build(config: DQNConfig, freeze_embedding: bool = False) -> DQN:
 
 ALGORITHM = AlgorithmSpec(
     name="dqn", summary="DQN (SB3's schedule; double DQN and a dueling head optional)",
-    config=DQNConfig, build=build, supports=Supports(geco=True, counterfactual=True),
+    config=DQNConfig, build=build,
+    supports=Supports(geco=True, counterfactual=True, state_networks=True),
     presets={"dqn": DEFAULT, "dqn-paper": PAPER, "dqn-office": OFFICE, "dqn-water": WATER},
 )  # fmt: skip
 """DQN's registration (:data:`rmgeco.algorithms.ALGORITHMS`)."""

@@ -57,6 +57,9 @@ class NetworkSpec:
     for a network to check that it reads it; None where unknown."""
     num_rm_edges: int = 1
     """Edge slots per RM state after padding (:attr:`Inputs.rm_edges`' width)."""
+    num_state_networks: int | None = None
+    """QRM: one Q-network per (machine, state) slot, this many (the 'machine_state' abstract
+    state's width); None: one network for all."""
 
 
 Featurize = Callable[..., tuple[Inputs, Inputs]]
@@ -175,6 +178,9 @@ class Supports:
     options: bool = False
     """It learns options over the RM's edges (HRM): it needs the counterfactual batch every
     step (with or without CRM) and reads :attr:`Inputs.rm_edges`."""
+    state_networks: bool = False
+    """It can learn one network per (machine, state) slot (QRM,
+    :attr:`NetworkSpec.num_state_networks`)."""
     decaying_epsilon: bool = True
     """Its config has ``epsilon_start`` / ``epsilon_end``, so a transfer can go on exploring
     at the end value (``ExperimentConfig.restart_epsilon=False``)."""

@@ -48,13 +48,17 @@ def step_flops(setup: Setup, contexts: ContextArrays) -> dict[str, float]:
 
 
 def update_period(setup: Setup, limit: int = 1_000_000) -> int:
-    """Env steps between updates: the first step (a multiple of the env steps per acting
-    step) at which the algorithm updates (DQN: train_interval; PQN: its rollout's size)."""
+    """Env steps between updates once updates have begun: the gap between the first two
+    update steps (multiples of the env steps per acting step; DQN: train_interval, whatever
+    its learning_starts; PQN: its rollout's size)."""
     per_iteration = setup.algorithm.num_envs or 1
+    found: list[int] = []
     for step in range(per_iteration, limit, per_iteration):
         if bool(setup.algorithm.is_update_step(jnp.int32(step))):
-            return step
-    raise ValueError(f"the algorithm does not update within {limit:,} steps")
+            found.append(step)
+            if len(found) == 2:
+                return found[1] - found[0]
+    raise ValueError(f"the algorithm does not update twice within {limit:,} steps")
 
 
 def matmul_peak_gflops(size: int = 1024, repeats: int = 10) -> float:

@@ -7,6 +7,7 @@ from collections.abc import Callable
 from typing import Any
 
 from rmgeco.bench.env_bench import format_env_table
+from rmgeco.bench.study_flops import format_study_table
 from rmgeco.bench.train_bench import format_table
 
 SECTIONS: dict[str, tuple[str, Callable[[dict[str, Any]], str]]] = {
@@ -15,5 +16,7 @@ SECTIONS: dict[str, tuple[str, Callable[[dict[str, Any]], str]]] = {
     "env-craft": ("Craft environment", format_env_table),
     "env-water": ("Water environment", format_env_table),
     "train": ("Training", format_table),
+    "study-water": ("The Water protocol's size", format_study_table),
+    "study-water-quick": ("The Water protocol's quick form: size", format_study_table),
 }  # fmt: skip
 """Section name -> (heading, table of the command's JSON result)."""

@@ -66,7 +66,8 @@ class TrainCommand:
     contexts: Path | None = None
     """A saved context set (rmgeco contexts sample) instead of drawing one."""
     mods: tuple[str, ...] = ()
-    """Modifications: any of AS RS GECO GECOUPT CRM (none: the plain algorithm)."""
+    """Modifications: any of AS RS GECO GECOUPT CRM QRM HRM (none: the plain algorithm; QRM:
+    CRM with one network per (machine, state), HRM: the algorithm of options)."""
     algo_name: Annotated[str, tyro.conf.arg(name="algo")] = "dqn"
     """Algorithm and its defaults, a registered name (the list is under the usage line);
     --algo.FIELD sets a hyperparameter."""

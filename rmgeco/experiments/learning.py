@@ -19,7 +19,7 @@ from __future__ import annotations
 import dataclasses
 import time
 from collections import defaultdict
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any
@@ -27,11 +27,19 @@ from typing import Annotated, Any
 import numpy as np
 import tyro
 
+from rmgeco.algorithms.dqn import WATER
 from rmgeco.algorithms.qlearning import QLearningConfig
 from rmgeco.core.contexts import ContextSet
 from rmgeco.core.registry import get_context_space
 from rmgeco.core.task import parse_resolution, parse_task_options
 from rmgeco.experiments.executors import StudyProgress
+from rmgeco.experiments.learning_scores import (
+    PERCENTILES,
+    best_rates,
+    optimal_rates,
+    percentile_rows,
+    score_curves,
+)
 from rmgeco.experiments.store import ResultsStore
 from rmgeco.experiments.study_config import resolution_label
 from rmgeco.experiments.units import Unit, store_rows
@@ -40,7 +48,6 @@ from rmgeco.training.runner import Runner
 from rmgeco.training.setup import make_grouped_setup, make_setup
 from rmgeco.training.train_config import TrainConfig
 
-PERCENTILES = (25, 50, 75)
 OFFICE_PROTOCOL = TrainConfig(
     algo=QLearningConfig(), num_seeds=60, total_steps=100_000, eval_interval=1_000,
     eval_episodes=1, context_order="round_robin",
@@ -61,6 +68,30 @@ CRAFT_VARIANTS = ("plain", "RS", "CRM", "RS+CRM", "HRM", "RS+HRM")
 """What the reference runs on Craft (``scripts/run_craft.sh``): Q-learning plain, with RS,
 with CRM and with both; HRM plain and with RS."""
 
+WATER_PROTOCOL = TrainConfig(
+    algo=WATER, num_seeds=20, total_steps=2_000_000, eval_interval=20_000, eval_episodes=1,
+    context_order="round_robin", abstract_state_kind="machine_state",
+)  # fmt: skip
+"""The published Water protocol (``reference/craft-water-hrm-facts.md``): the reference's
+DQN (``dqn-water``), 2e6 steps, 20 runs, 2 on each of start states 1-10 (:data:`WATER_MAPS`);
+the RM state as the reference gives it, a one-hot over every (task, state) pair (AS,
+``machine_state``). One greedy episode per evaluation (the world and its start are
+deterministic), every 20,000 steps."""
+WATER_MAPS = tuple(f"map={i}" for i in range(1, 11))
+"""The published Water runs' start states, as :attr:`LearningStudy.groups`."""
+WATER_VARIANTS = ("AS", "AS+RS", "AS+CRM", "AS+RS+CRM")
+"""What the reference runs on Water with DQN (``scripts/run_water.sh``): plain, with RS, with
+CRM and with both; AS is the RM one-hot every one of them reads (its deep HRM is not built
+here yet)."""
+WATER_QUICK_ALGO = dataclasses.replace(
+    WATER, q_hidden=(128, 128), dueling_hidden=(32,), learning_rate=1e-4,
+    epsilon_decay_steps=50_000, buffer_size=1_000_000, crm_scales_replay=False,
+)  # fmt: skip
+"""``--quick``'s DQN: the published one at an eighth of the width (2 x 128, streams of 32),
+learning ten times faster, exploring over the first tenth of its budget, and CRM's batch
+left at 32 rows (the published scaling, a batch of 2,464, trains 20 times slower here), with
+a buffer of 1,000,000 rows (13,000 steps of CRM's 77 rows, every step of the others)."""
+
 
 @dataclass(frozen=True)
 class LearningStudy:
@@ -69,7 +100,8 @@ class LearningStudy:
     name: str = "office-crm"
     """Study name."""
     setting: str = "office"
-    """Task (its optimal step counts give the score; today: office)."""
+    """Task: its optimal step counts give the score where it has them (office, craft), else
+    the best episode of the study does (water; :mod:`rmgeco.experiments.learning_scores`)."""
     context_space: str = "tasks"
     """Context space the contexts are drawn from."""
     num_contexts: int = 4
@@ -146,58 +178,6 @@ class LearningStudy:
         return {**fields, "train": self.train.to_dict()}
 
 
-def optimal_rates(contexts: ContextSet) -> np.ndarray:
-    """The optimal policy's average reward per step of each context, ``[num_contexts]``."""
-    optimal_steps = getattr(contexts.task, "optimal_steps", None)
-    if optimal_steps is None:
-        raise ValueError(f"learning studies score by the task's optimal steps; task "
-                         f"{contexts.setting!r} has no `optimal_steps` (office has)")  # fmt: skip
-    rates = []
-    for i, context in enumerate(contexts.source):
-        steps = optimal_steps(context)
-        if steps is None:
-            raise ValueError(f"context {i} cannot be solved: it has no optimal rate")
-        rates.append(1.0 / steps)  # the machine pays 1, once, at the end
-    return np.asarray(rates)
-
-
-def score_curves(rows: Iterable[Mapping[str, Any]], rates: np.ndarray) -> dict[str, Any]:
-    """``{variant: (steps [T], scores [S, T])}``: each seed's mean normalised reward per
-    step over the contexts (see the module docstring). ``rates``: ``[C]``, or ``[G, C]``
-    per group (the rows' ``group`` column)."""
-    rates = np.atleast_2d(rates)
-    cells: dict[str, dict[tuple[int, int], list[float]]] = defaultdict(lambda: defaultdict(list))
-    for row in rows:
-        if row["context_set"] != "source":
-            continue
-        length = max(int(row["length"]), 1)
-        rate = float(row["return"]) / length if row["success"] else 0.0
-        optimal = rates[int(row.get("group") or 0), int(row["context"])]
-        cells[row["variant"]][(int(row["seed"]), int(row["step"]))].append(rate / optimal)
-    out = {}
-    for variant, table in cells.items():
-        seeds, steps = sorted({s for s, _ in table}), sorted({t for _, t in table})
-        scores = np.array([[np.mean(table[(s, t)]) for t in steps] for s in seeds])
-        out[variant] = (np.asarray(steps), scores)
-    return out
-
-
-def percentile_rows(curves: Mapping[str, Any], threshold: float) -> list[dict[str, Any]]:
-    """``metrics.csv`` rows: percentiles per step and the steps to the median threshold."""
-    rows: list[dict[str, Any]] = []
-    for variant, (steps, scores) in curves.items():
-        bands = np.percentile(scores, PERCENTILES, axis=0)
-        for step, values in zip(steps, bands.T, strict=True):
-            rows += [{"variant": variant, "metric": "score", "statistic": f"p{p}",
-                      "value": float(v), "step": int(step)}
-                     for p, v in zip(PERCENTILES, values, strict=True)]  # fmt: skip
-        reached = np.flatnonzero(bands[1] >= threshold)
-        first = int(steps[reached[0]]) if reached.size else None
-        rows.append({"variant": variant, "metric": "steps_to_median", "statistic": "value",
-                     "value": first, "step": None})  # fmt: skip
-    return rows
-
-
 def _groups_note(study: LearningStudy) -> str:
     if not study.groups:
         return ""
@@ -205,8 +185,11 @@ def _groups_note(study: LearningStudy) -> str:
 
 
 def summary_markdown(study: LearningStudy, rows: Sequence[Mapping[str, Any]],
-                     seconds: float | None = None) -> str:  # fmt: skip
-    """The study's table: steps to the median threshold, and the percentiles along the way."""
+                     seconds: float | None = None, exact: bool = True) -> str:  # fmt: skip
+    """The study's table: steps to the median threshold, and the percentiles along the way;
+    ``exact``: scored by the optimal policy (else by the best episode seen)."""
+    normaliser = ("the optimal policy's" if exact else "the best rewarded greedy episode's "
+                  "of any variant and seed (no exact optimum)")  # fmt: skip
     by: dict[str, dict[tuple[str, Any], Any]] = defaultdict(dict)
     for row in rows:
         by[row["variant"]][(row["statistic"], row["step"])] = row["value"]
@@ -216,8 +199,8 @@ def summary_markdown(study: LearningStudy, rows: Sequence[Mapping[str, Any]],
     lines = [f"# {study.name}: learning curves", "",
              f"{study.train.num_seeds} seeds, {study.train.algo.name}, {study.num_contexts} "
              f"{study.setting} contexts ({study.context_space}{_groups_note(study)}), "
-             f"{study.train.context_order} order; score: greedy average reward per step / the "
-             "optimal policy's, mean over contexts; percentiles over seeds.", "",
+             f"{study.train.context_order} order; score: greedy average reward per step / "
+             f"{normaliser}, mean over contexts; percentiles over seeds.", "",
              f"| variant | first step with median >= {study.threshold} | {head} |",
              "| --- | --- |" + " --- |" * len(marks)]  # fmt: skip
     for variant, values in by.items():
@@ -236,7 +219,7 @@ def run_learning_study(
 ) -> str:  # fmt: skip
     """Run (or resume) ``study`` into ``out``; write and return its summary."""
     groups = study.context_groups()
-    rates = np.stack([optimal_rates(contexts) for contexts in groups])
+    exact = [optimal_rates(contexts) for contexts in groups]
     label = resolution_label(study.resolution)
     sets = {label: groups[0].to_json()} if not study.groups else {
         f"{label} {group}": contexts.to_json() for group, contexts in zip(study.groups, groups,
@@ -265,8 +248,13 @@ def run_learning_study(
         store.save_unit(unit.name, rows)
         progress.done(unit.name, time.perf_counter() - started)
     store.write_evals()
-    rows = percentile_rows(score_curves(store.read_evals(), rates), study.threshold)
+    evals = store.read_evals()
+    known = [r for r in exact if r is not None]
+    rates = (np.stack(known) if len(known) == len(exact)
+             else best_rates(evals, len(groups), study.num_contexts))  # fmt: skip
+    rows = percentile_rows(score_curves(evals, rates), study.threshold)
     store.write_metrics(rows)
-    text = summary_markdown(study, rows, time.perf_counter() - began)
+    text = summary_markdown(study, rows, time.perf_counter() - began,
+                            exact=exact[0] is not None)  # fmt: skip
     store.write_summary(text)
     return text

@@ -18,7 +18,16 @@ import dataclasses
 from typing import Any
 
 from rmgeco.algorithms.dqn import OFFICE
-from rmgeco.experiments.learning import CRAFT_MAPS, CRAFT_PROTOCOL, CRAFT_VARIANTS, LearningStudy
+from rmgeco.experiments.learning import (
+    CRAFT_MAPS,
+    CRAFT_PROTOCOL,
+    CRAFT_VARIANTS,
+    WATER_MAPS,
+    WATER_PROTOCOL,
+    WATER_QUICK_ALGO,
+    WATER_VARIANTS,
+    LearningStudy,
+)
 from rmgeco.experiments.study_config import ExperimentConfig
 from rmgeco.experiments.units import plan
 from rmgeco.training.train_config import TrainConfig
@@ -139,8 +148,40 @@ PRESETS: dict[str, Study] = {
         variants=CRAFT_VARIANTS,
         train=CRAFT_PROTOCOL,
     ),
+    "water": LearningStudy(
+        name="water",
+        setting="water",
+        context_space="tasks",
+        num_contexts=10,
+        groups=WATER_MAPS,
+        variants=WATER_VARIANTS,
+        train=WATER_PROTOCOL,
+    ),
+    "water-single": LearningStudy(
+        name="water-single",
+        setting="water",
+        context_space="tasks",
+        num_contexts=1,
+        task_options=('tasks=["t10"]',),
+        groups=WATER_MAPS,
+        variants=WATER_VARIANTS,
+        train=WATER_PROTOCOL,
+    ),
 }
 """The presets by name (see ``docs/experiments.md`` for what each reproduces)."""
+
+_WATER_QUICK = dataclasses.replace(WATER_PROTOCOL, algo=WATER_QUICK_ALGO, num_seeds=4,
+                                   total_steps=500_000, eval_interval=50_000)  # fmt: skip
+QUICK: dict[str, Study] = {
+    name: dataclasses.replace(study, groups=WATER_MAPS[:2], train=_WATER_QUICK)
+    for name, study in PRESETS.items()
+    if isinstance(study, LearningStudy) and study.setting == "water"
+}
+"""Quick forms of their own, where :func:`quick`'s general rule would not fit (Water: the
+published network is GPU-sized): two start states, 2 runs each, a smaller network
+(:data:`rmgeco.experiments.learning.WATER_QUICK_ALGO`), 500,000 steps, greedy evaluations
+every 50,000 (an evaluation of Water's ten 600-step tasks costs seconds here: at every
+20,000 they took most of the study's time)."""
 
 ABOUT: dict[str, tuple[str, str]] = {
     "fig3": ("the paper's Fig. 3: GN 4x4 obstacles, AS+RS vs AS+RS+GECO, 3 resolutions x 1/5/10 "
@@ -167,6 +208,11 @@ ABOUT: dict[str, tuple[str, str]] = {
               "of maps 1-10, Q-learning plain / RS / CRM / RS+CRM, HRM / RS+HRM", "35 min (2026-12-24)"),
     "craft-single": ("the Craft protocol's single task: t10 alone, 6 runs on each of maps "
                      "1-10", "not timed in full yet"),
+    "water": ("the reward-machine literature's Water protocol: t1-t10 in turn, 2 runs on each "
+              "of start states 1-10, the reference's DQN plain / RS / CRM / RS+CRM",
+              "GPU-sized, not run in full; --quick 28.6 min (2026-12-24)"),
+    "water-single": ("the Water protocol's single task: t10 alone, 2 runs on each of start "
+                     "states 1-10", "GPU-sized; not run in full"),
 }  # fmt: skip
 """Per preset, what it runs and its wall time in full on the project's 2-core CPU
 (measured 2026-12-17 or before, a cold compile cache; ``docs/experiments.md``, where the
@@ -215,5 +261,6 @@ def get_preset(name: str, quick_run: bool = False) -> Study:
     presets otherwise."""
     if name not in PRESETS:
         raise ValueError(f"unknown preset {name!r}; allowed: {', '.join(PRESETS)}")
-    config = PRESETS[name]
-    return quick(config) if quick_run else config
+    if quick_run:
+        return QUICK[name] if name in QUICK else quick(PRESETS[name])
+    return PRESETS[name]

@@ -22,6 +22,7 @@ the head. ``make_encoder`` builds the three encoders shipped here from a kind na
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 from typing import Any
 
@@ -91,6 +92,40 @@ def make_encoder(kind: str, hidden: Sequence[int] = (32, 32, 32)) -> nn.Module:
     if kind == "mixed":
         return MixedEncoder(MLPEncoder(hidden=tuple(hidden)), CNNEncoder(features=features))
     raise ValueError(f"unknown encoder kind {kind!r}; allowed: {', '.join(sorted(ENCODER_READS))}")
+
+
+class PerStateQNetwork(nn.Module):
+    """QRM's Q-functions (Toro Icarte et al. 2018): one MLP per slot, a (machine, state) pair,
+    each with its own parameters. The slot is the argmax of ``abstract_state``, a one-hot over
+    the slots (AS ``machine_state``); for each sample only its slot's network runs (its
+    weights gathered), so a step costs one MLP whatever the number of slots. ``embedding``
+    is not read (a per-state network is already the state's own)."""
+
+    num_actions: int
+    num_slots: int
+    hidden: Sequence[int] = (64, 64)
+
+    @nn.compact
+    def __call__(
+        self,
+        obs: jax.Array,
+        abstract_state: jax.Array | None = None,
+        embedding: jax.Array | None = None,
+    ) -> jax.Array:
+        if abstract_state is None:
+            raise ValueError("QRM's per-state networks read their slot from the abstract state: "
+                             "use AS with abstract_state_kind 'machine_state'")  # fmt: skip
+        slot = jnp.argmax(abstract_state, axis=-1)
+        x = obs.astype(jnp.float32)
+        widths = (x.shape[-1], *self.hidden, self.num_actions)
+        init = nn.initializers.lecun_normal(batch_axis=(0,))  # each slot as nn.Dense would
+        for index, (fan_in, fan_out) in enumerate(itertools.pairwise(widths)):
+            kernel = self.param(f"kernel_{index}", init, (self.num_slots, fan_in, fan_out))
+            bias = self.param(f"bias_{index}", nn.initializers.zeros, (self.num_slots, fan_out))
+            x = jnp.einsum("...i,...io->...o", x, kernel[slot]) + bias[slot]
+            if index < len(widths) - 2:
+                x = nn.relu(x)
+        return x
 
 
 ENCODER_READS = {

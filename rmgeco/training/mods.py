@@ -17,13 +17,20 @@ from typing import Any
 
 from rmgeco.algorithms.hrm import HRMConfig
 
-MODS = ("AS", "RS", "GECO", "GECOUPT", "CRM", "HRM")
+MODS = ("AS", "RS", "GECO", "GECOUPT", "CRM", "QRM", "HRM")
 _FIELDS: dict[str, dict[str, Any]] = {
     "AS": {"abstract_state": True},
     "RS": {"reward_shaping": True},
     "GECO": {"geco": True},
     "GECOUPT": {"geco": True, "geco_frozen": True},
     "CRM": {"counterfactual": True},
+    # QRM is CRM with a network per (machine, state), found by their one-hot.
+    "QRM": {
+        "counterfactual": True,
+        "state_networks": True,
+        "abstract_state": True,
+        "abstract_state_kind": "machine_state",
+    },
     "HRM": {"algo": HRMConfig()},
 }
 
@@ -38,6 +45,9 @@ def parse_mods(mods: str | Iterable[str]) -> tuple[str, ...]:
         raise ValueError(f"unknown modifications {unknown}; allowed: {', '.join(MODS)}")
     if {"GECO", "GECOUPT"} <= upper:
         raise ValueError("GECO and GECOUPT exclude each other (GECOUPT is GECO, frozen)")
+    if {"HRM", "QRM"} <= upper:
+        raise ValueError("HRM and QRM exclude each other (HRM learns options, QRM one network "
+                         "per RM state)")  # fmt: skip
     if {"HRM", "CRM"} <= upper:
         raise ValueError("HRM and CRM exclude each other (HRM learns every option from every "
                          "RM state's counterfactual already)")  # fmt: skip

@@ -58,6 +58,9 @@ class ContextArrays(struct.PyTreeNode):
     """int32[C, K, 2]: each context's counterfactual experiences, as (context, RM state)
     pairs: every non-terminal state of every context sharing its env params (CRM's tasks of
     one world, :func:`counterfactual_rows`), (-1, -1) as padding; None without CRM."""
+    state_index: jax.Array | None = None
+    """int32[C, U]: where each (context, RM state) sits in the 'machine_state' abstract
+    state's one-hot (:func:`machine_state_index`), -1 for none; None for other kinds."""
     per_seed: bool = struct.field(pytree_node=False, default=False)
     """Every leaf has a leading seed axis before the context axis: each seed runs its own
     contexts (:func:`per_seed_contexts`), e.g. the reference's runs, one map each."""
@@ -88,6 +91,9 @@ class Setup:
     encoder: RMEncoder | None
     num_rm_states: int
     """U: RM states after padding (the width of the 'rm_state' abstract state)."""
+    num_machine_states: int = 0
+    """The width of the 'machine_state' abstract state and QRM's number of networks: the
+    non-terminal states of the source set's distinct machines (:func:`machine_state_index`)."""
 
     @property
     def env(self) -> Environment:
@@ -194,6 +200,29 @@ def counterfactual_rows(groups: np.ndarray, machines: Sequence[RewardMachine]) -
     return table
 
 
+def machine_state_index(
+    machines: Sequence[RewardMachine], known: Sequence[RewardMachine], states: int
+) -> tuple[np.ndarray, int]:
+    """``(int32[C, states], K)``: each (context, RM state)'s slot in a one-hot over every
+    non-terminal state of the distinct machines of ``known`` (in order of first appearance,
+    states in order), the reference's RM one-hot over all its tasks' states; -1 (all zeros)
+    for a terminal state or a machine not in ``known``."""
+    distinct: list[RewardMachine] = []
+    for machine in known:
+        if machine not in distinct:
+            distinct.append(machine)
+    offsets, width = [], 0
+    for machine in distinct:
+        offsets.append(width)
+        width += sum(not machine.is_terminal(u) for u in range(machine.num_states))
+    table = np.full((len(machines), states), -1, np.int32)
+    for i, machine in enumerate(machines):
+        if machine in distinct:
+            live = [u for u in range(machine.num_states) if not machine.is_terminal(u)]
+            table[i, live] = offsets[distinct.index(machine)] + np.arange(len(live))
+    return table, width
+
+
 def context_arrays(
     config: TrainConfig, sets: Mapping[str, MachineSet], shapes: Shapes | None = None
 ) -> dict[str, ContextArrays]:
@@ -222,6 +251,9 @@ def context_arrays(
             graphs=jax.tree.map(jnp.asarray, bank) if config.geco else None,
             crm_rows=jnp.asarray(counterfactual_rows(siblings(params, len(ms)), ms))
             if config.counterfactual_batch
+            else None,
+            state_index=jnp.asarray(machine_state_index(ms, machines["source"], states)[0])
+            if config.abstract_state and config.abstract_state_kind == "machine_state"
             else None,
         )
     return out
@@ -270,6 +302,8 @@ def make_setup(
     arrays = context_arrays(config, sets, shapes)
     algorithm = make_algorithm(config.algo, config.geco_frozen)
     num_rm_states = int(arrays["source"].potentials.shape[1])
+    source_machines = sets["source"][0]
+    num_machine_states = machine_state_index(source_machines, source_machines, num_rm_states)[1]
     spec = NetworkSpec(
         num_actions=task.env.num_actions,
         num_contexts=sum(a.num_contexts for a in arrays.values()),
@@ -277,10 +311,12 @@ def make_setup(
         num_rm_edges=int(arrays["source"].rm.target.shape[-1]),
         observation_sizes=getattr(task.env, "observation_sizes", None),
         observation=observation_spec(task.env, contexts.source[0].params),
+        num_state_networks=num_machine_states if config.state_networks else None,
     )
     setup = Setup(
         config=config, task=task, algorithm=algorithm, network=algorithm.make_network(spec),
         encoder=make_encoder(config), num_rm_states=num_rm_states,
+        num_machine_states=num_machine_states,
     )  # fmt: skip
     return setup, arrays["source"], {n: arrays[n] for n in names}
 
@@ -344,6 +380,10 @@ def agent_inputs(
     if config.abstract_state:
         if config.abstract_state_kind == "labels":
             abstract = jnp.asarray(label, jnp.float32)
+        elif config.abstract_state_kind == "machine_state":
+            assert contexts.state_index is not None  # built for this kind (context_arrays)
+            slot = contexts.state_index[jnp.asarray(rm_id, jnp.int32), jnp.asarray(u, jnp.int32)]
+            abstract = jax.nn.one_hot(slot, setup.num_machine_states, dtype=jnp.float32)
         else:
             abstract = jax.nn.one_hot(u, setup.num_rm_states, dtype=jnp.float32)
     if nodes is not None and contexts.graphs is not None:

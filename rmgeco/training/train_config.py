@@ -10,6 +10,10 @@ appended the proposition vector (the label ``L(s)`` of the current env state), w
 default here (``abstract_state_kind="labels"``). ``"rm_state"`` appends the one-hot of the
 current RM state instead (padded to the largest machine of the run), the reading of the
 paper's text; for the sector RMs of Grid Navigation both carry the taxi's sector.
+``"machine_state"`` appends a one-hot over every non-terminal (machine, state) pair of the
+source contexts' distinct machines: the reward-machine literature's RM one-hot, which says
+which task is on as well (Water's and Craft's multi-task protocols; zeros for a machine the
+source set lacks, so it does not transfer).
 """
 
 from __future__ import annotations
@@ -25,7 +29,7 @@ from rmgeco.algorithms.dqn import DEFAULT
 from rmgeco.config_json import config_fields
 from rmgeco.field_checks import check_fields
 
-AbstractStateKind = Literal["labels", "rm_state"]
+AbstractStateKind = Literal["labels", "rm_state", "machine_state"]
 GraphFeatures = Literal["all", "paper"]
 Readout = Literal["current", "mean", "both"]
 GNNLayer = Literal["gat", "gatv2", "gine"]
@@ -50,13 +54,17 @@ class TrainConfig:
     abstract_state: SetByCommand[bool] = False
     """AS: append the current abstract state (see abstract_state_kind) to the Q-net input."""
     abstract_state_kind: AbstractStateKind = "labels"
-    """AS vector: 'labels' (the current proposition vector, as the original) or 'rm_state'."""
+    """AS vector: 'labels' (the current proposition vector, as the original), 'rm_state' (the
+    RM state's one-hot) or 'machine_state' (one-hot over the source machines' states)."""
     reward_shaping: SetByCommand[bool] = False
     """RS: learn from the shaped RM reward instead of the environment's reward."""
     rm_reward_scale: float = 1.0
     """With RS, the learning reward's scale (algo.reward_scale is the env reward's)."""
     counterfactual: SetByCommand[bool] = False
     """CRM: learn from every RM state's counterfactual experience of each step (DQN, Q-learning)."""
+    state_networks: SetByCommand[bool] = False
+    """QRM (with CRM and AS 'machine_state'): one Q-network per (machine, state) pair, each
+    learnt from its own counterfactuals (DQN); without it CRM trains one network for all."""
     geco: SetByCommand[bool] = False
     """GECO: append the GNN embedding of the context's RM; the GNN trains with the Q-net."""
     geco_frozen: SetByCommand[bool] = False
@@ -153,7 +161,20 @@ class TrainConfig:
 
     def _check_modifications(self) -> None:
         check_modifications(self.algo, geco=self.geco, counterfactual=self.counterfactual,
-                            abstract_state=self.abstract_state)  # fmt: skip
+                            abstract_state=self.abstract_state,
+                            state_networks=self.state_networks)  # fmt: skip
+        if self.state_networks and not (
+            self.counterfactual
+            and self.abstract_state
+            and self.abstract_state_kind == "machine_state"
+        ):
+            raise ValueError("QRM's per-state networks learn from every state's counterfactual "
+                             "and find their network by the (machine, state) one-hot: they "
+                             "need CRM and AS with abstract_state_kind 'machine_state' (the "
+                             "QRM modification sets all three)")  # fmt: skip
+        if self.state_networks and self.geco:
+            raise ValueError("QRM with GECO: a per-state network reads no embedding (it is "
+                             "its state's own already); leave GECO out")  # fmt: skip
 
     def _check_update_size(self) -> None:
         """Chunks end on an update: the evaluation interval is a whole number of them."""
@@ -217,13 +238,14 @@ class TrainConfig:
         names = [("AS", self.abstract_state), ("RS", self.reward_shaping)]
         names.append(("GECOUPT" if self.geco_frozen else "GECO", self.geco))
         names.append(("CRM", self.counterfactual))
+        names.append(("QRM", self.state_networks))
         names.append(("HRM", self.algo.name == "hrm"))
         return tuple(name for name, used in names if used)
 
 
 def check_modifications(
     algo: Any, *, geco: bool = False, counterfactual: bool = False, abstract_state: bool = False,
-    **_: Any,
+    state_networks: bool = False, **_: Any,
 ) -> None:  # fmt: skip
     """What the modifications ask of the algorithm ``algo`` (a config), asked of its
     registration: ValueError naming the modification and the algorithms that can do it.
@@ -233,7 +255,10 @@ def check_modifications(
               ("CRM", counterfactual, "counterfactual",
                "needs an off-policy learner of counterfactual experience"),
               ("AS", abstract_state, "abstract_state",
-               "needs an input it could add to (a table indexes the RM state already)")]  # fmt: skip
+               "needs an input it could add to (a table indexes the RM state already)"),
+              ("QRM", state_networks, "state_networks",
+               "needs one network per RM state (a table has one row per state already: "
+               "tabular QRM is CRM)")]  # fmt: skip
     if counterfactual and spec.supports.options:
         raise ValueError(f"CRM with {spec.name}: it learns every option from every RM state's "
                          "counterfactual already; leave CRM out")  # fmt: skip

@@ -208,13 +208,17 @@ LEARNERS = {
     "dqn+crm": dict(algo=dataclasses.replace(DEFAULT, train_interval=1,
                                              epsilon_decay_steps=4_000), counterfactual=True,
                     abstract_state=True, abstract_state_kind="rm_state", reward_shaping=True),
+    "dqn+qrm": dict(algo=dataclasses.replace(DEFAULT, train_interval=1,
+                                             epsilon_decay_steps=4_000), counterfactual=True,
+                    state_networks=True, abstract_state=True,
+                    abstract_state_kind="machine_state", reward_shaping=True),
     "pqn+geco": dict(algo=PQNConfig(num_envs=8, rollout_length=4, gamma=0.9, reward_scale=1.0,
                                     epsilon_decay_steps=4_000), abstract_state=True,
                      abstract_state_kind="rm_state", reward_shaping=True, geco=True),
 }  # fmt: skip
 
 
-RUN_BOUND = {"qlearning", "dqn+crm"}
+RUN_BOUND = {"qlearning", "dqn+crm", "dqn+qrm"}
 """Runs long enough that XLA's default level wins back its longer compile
 (tests/compile_flags.py)."""
 

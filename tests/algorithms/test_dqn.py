@@ -109,6 +109,28 @@ def test_water_preset_is_the_reference_water_dqn_and_its_network_computes_it() -
     np.testing.assert_allclose(np.asarray(q), expected, rtol=2e-4, atol=2e-5)
 
 
+@pytest.mark.parametrize("scaled", [False, True])
+def test_crm_scales_replay_multiplies_buffer_and_batch_by_the_rows_per_step(scaled, monkeypatch):
+    cfg = DQNConfig(batch_size=4, buffer_size=10, crm_scales_replay=scaled, learning_starts=0)
+    agent_def, network = dqn.DQN(cfg), TableQ(num_states=5, num_actions=2)
+    rows = _batch([0, 1, 2], [0, 1, 0], [0.0, 1.0, 0.0], [1, 2, 3], [False] * 3, [False] * 3,
+                  extras={"valid": jnp.array([True, True, False])})  # fmt: skip
+    agent = agent_def.init(KEY, network, Inputs(jnp.int32(0)), rows, None)
+    assert agent.buffer.capacity == (30 if scaled else 10)  # K = 3 rows per step
+    agent = agent_def.observe(agent, rows)
+    assert int(agent.buffer.size) == 2  # the valid rows
+    drawn = []
+    real_sample = buffer.sample
+    monkeypatch.setattr(buffer, "sample",
+                        lambda b, k, n: drawn.append(n) or real_sample(b, k, n))  # fmt: skip
+
+    def featurize(embed, batch, **_):
+        return Inputs(batch.obs), Inputs(batch.next_obs)
+
+    agent_def.update((KEY, KEY), agent, network, featurize)
+    assert drawn == [12 if scaled else 4]
+
+
 def test_stream_layers_need_a_dueling_head_and_a_bare_observation_an_mlp() -> None:
     with pytest.raises(ValueError, match=r"dueling_hidden=\(256,\) without dueling"):
         DQNConfig(dueling_hidden=(256,))

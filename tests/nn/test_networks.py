@@ -12,6 +12,7 @@ from rmgeco.nn.networks import (
     CNNEncoder,
     MixedEncoder,
     MLPEncoder,
+    PerStateQNetwork,
     QNetwork,
     check_encoder_fits,
     make_encoder,
@@ -145,3 +146,23 @@ def test_an_encoder_is_checked_against_the_observation_it_would_read():
     with pytest.raises(ValueError, match=r"float32\[32, 32, 3\]; encoders that read it: none "
                        "of mlp, cnn, mixed"):  # fmt: skip
         check_encoder_fits("cnn", jax.ShapeDtypeStruct((32, 32, 3), jnp.float32), "cnn")
+
+
+def test_per_state_networks_run_each_samples_own_slot() -> None:
+    network = PerStateQNetwork(num_actions=3, num_slots=4, hidden=(5,))
+    obs = jax.random.normal(KEY, (6, 2))
+    slots = jnp.array([0, 3, 3, 1, 2, 0])
+    params, q = _init_and_apply(network, obs, jax.nn.one_hot(slots, 4))
+    layers = params["params"]
+    assert layers["kernel_0"].shape == (4, 2, 5) and layers["kernel_1"].shape == (4, 5, 3)
+    for i, slot in enumerate(np.asarray(slots)):
+        hidden = np.maximum(np.asarray(obs[i]) @ np.asarray(layers["kernel_0"][slot])
+                            + np.asarray(layers["bias_0"][slot]), 0)  # fmt: skip
+        expected = hidden @ np.asarray(layers["kernel_1"][slot]) + np.asarray(
+            layers["bias_1"][slot]
+        )
+        np.testing.assert_allclose(np.asarray(q[i]), expected, rtol=1e-5, atol=1e-6)
+    # Slots learn apart: a slot's kernels differ (drawn each on its own), so do their values.
+    assert not np.allclose(np.asarray(layers["kernel_0"][0]), np.asarray(layers["kernel_0"][1]))
+    with pytest.raises(ValueError, match="read their slot from the abstract state"):
+        network.init(KEY, obs)
