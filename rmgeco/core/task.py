@@ -15,7 +15,7 @@ context another machine on the same map).
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Collection, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal, Protocol, runtime_checkable
 
@@ -87,6 +87,20 @@ class Task(Protocol):
 TaskFactory = Callable[[Mapping[str, Any], Resolution], Task]
 """``factory(options, resolution) -> Task``: ``options`` are the registered task's own (e.g.
 Multi-Taxi's env options), validated by the factory."""
+
+
+def check_known(
+    what: str, given: Iterable[str], allowed: Collection[str], kind: str = "option(s)",
+    allowed_text: str | None = None,
+) -> None:  # fmt: skip
+    """ValueError unless every key of ``given`` is in ``allowed``: "``what``: unknown ``kind``
+    'a', 'b'; allowed: ..." (the sorted ``allowed``, or ``allowed_text``), as a task says of
+    its options (``kind`` "option(s)") and of a context's description ("key(s)")."""
+    unknown = sorted(set(given) - set(allowed))
+    if unknown:
+        named = allowed_text if allowed_text is not None else ", ".join(sorted(allowed))
+        raise ValueError(f"{what}: unknown {kind} {', '.join(map(repr, unknown))}; "
+                         f"allowed: {named}")  # fmt: skip
 
 
 def parse_resolution(text: str) -> Resolution:

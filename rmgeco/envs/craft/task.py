@@ -24,7 +24,7 @@ import jax
 import numpy as np
 
 from rmgeco.core.context import Context
-from rmgeco.core.task import Resolution
+from rmgeco.core.task import Resolution, check_known
 from rmgeco.envs.craft.env import DEFAULT_MAX_STEPS, Craft, craft_params
 from rmgeco.envs.craft.grid import MAPS, NO_OBJECT, PROPOSITIONS, load_map
 from rmgeco.envs.craft.state import CraftParams
@@ -81,10 +81,7 @@ class CraftTask(MachinePaidTask):
     reward_source: Literal["env", "rm"] = "rm"
 
     def __post_init__(self) -> None:
-        unknown = sorted(set(self.options) - OPTIONS)
-        if unknown:
-            raise ValueError(f"craft: unknown option(s) {', '.join(map(repr, unknown))}; "
-                             f"allowed: {', '.join(sorted(OPTIONS))}")  # fmt: skip
+        check_known("craft", self.options, OPTIONS)
         # Name a bad option here, not at the first context.
         task_machine(self.options.get("task", "t1"))
         _map_number(self.options.get("map", 1))
@@ -96,10 +93,7 @@ class CraftTask(MachinePaidTask):
 
     def context(self, description: Mapping[str, Any]) -> Context:
         """A context from its description: ``task`` and/or ``map`` over the options."""
-        unknown = sorted(set(description) - DESCRIPTION_KEYS)
-        if unknown:
-            raise ValueError(f"craft context: unknown key(s) {', '.join(map(repr, unknown))}; "
-                             f"allowed: {', '.join(sorted(DESCRIPTION_KEYS))}")  # fmt: skip
+        check_known("craft context", description, DESCRIPTION_KEYS, "key(s)")
         merged = {**self.options, **description}
         world = load_map(_map_number(merged.get("map", 1)))
         params = craft_params(world, merged.get("max_steps", DEFAULT_MAX_STEPS))

@@ -23,7 +23,7 @@ import jax
 import numpy as np
 
 from rmgeco.core.context import Context
-from rmgeco.core.task import Resolution
+from rmgeco.core.task import Resolution, check_known
 from rmgeco.envs.machine_paid import MachinePaidTask, fewest_steps, shipped_machine
 from rmgeco.envs.office.env import (
     NO_OBJECT,
@@ -76,10 +76,7 @@ class OfficeTask(MachinePaidTask):
     reward_source: Literal["env", "rm"] = "rm"
 
     def __post_init__(self) -> None:
-        unknown = sorted(set(self.options) - OPTIONS)
-        if unknown:
-            raise ValueError(f"office: unknown option(s) {', '.join(map(repr, unknown))}; "
-                             f"allowed: {', '.join(sorted(OPTIONS))}")  # fmt: skip
+        check_known("office", self.options, OPTIONS)
         # Name a bad option here, not at the first context.
         task_machine(self.options.get("task", "t1"))
         check_max_steps(self.options.get("max_steps", 1000))
@@ -92,10 +89,7 @@ class OfficeTask(MachinePaidTask):
 
     def context(self, description: Mapping[str, Any]) -> Context:
         """A context from its description: ``task`` and/or ``objects`` over the options."""
-        unknown = sorted(set(description) - DESCRIPTION_KEYS)
-        if unknown:
-            raise ValueError(f"office context: unknown key(s) {', '.join(map(repr, unknown))}; "
-                             f"allowed: {', '.join(sorted(DESCRIPTION_KEYS))}")  # fmt: skip
+        check_known("office context", description, DESCRIPTION_KEYS, "key(s)")
         merged = {**self.options, **description}
         params = office_params(merged.get("objects"), merged.get("max_steps", 1000))
         return Context(params, task_machine(merged.get("task", "t1")), dict(description))

@@ -18,7 +18,7 @@ import jax
 import numpy as np
 
 from rmgeco.core.context import Context
-from rmgeco.core.task import ReturnBounds
+from rmgeco.core.task import ReturnBounds, check_known
 from rmgeco.envs.taxi.labels import LabelFn
 from rmgeco.envs.taxi.multi_taxi import MultiTaxi, make_env
 from rmgeco.envs.taxi.optimum import optimal_return
@@ -101,11 +101,8 @@ class TaxiTask:
 
     def context(self, description: Mapping[str, Any]) -> Context:
         """The context of these env options plus ``description``: params and sector RM."""
-        unknown = sorted(set(description) - OPTION_NAMES)
-        if unknown:
-            raise ValueError(f"{self.name} context: unknown key(s) "
-                             f"{', '.join(map(repr, unknown))}; allowed: the fields of "
-                             "rmgeco.envs.taxi.options.TaxiOptions")  # fmt: skip
+        check_known(f"{self.name} context", description, OPTION_NAMES, "key(s)",
+                    "the fields of rmgeco.envs.taxi.options.TaxiOptions")  # fmt: skip
         taxi, params = make_env(**{**self.options, **description})
         if taxi.config != self.env.taxi.config:
             raise ValueError(f"context {dict(description)} changes the static env config")
@@ -143,10 +140,8 @@ def taxi_task(setting: str):
 
     def factory(options: Mapping[str, Any], resolution: SectorSize) -> TaxiTask:
         chosen = get_setting(setting)
-        unknown = sorted(set(options) - OPTION_NAMES)
-        if unknown:
-            raise ValueError(f"{setting}: unknown option(s) {', '.join(map(repr, unknown))}; "
-                             "allowed: the fields of rmgeco.envs.taxi.options.TaxiOptions")  # fmt: skip
+        check_known(setting, options, OPTION_NAMES,
+                    allowed_text="the fields of rmgeco.envs.taxi.options.TaxiOptions")  # fmt: skip
         return TaxiTask(chosen, {**chosen.env_options, **options}, resolution)
 
     return factory

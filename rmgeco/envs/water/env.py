@@ -19,7 +19,6 @@ from rmgeco.envs.water.world import (
     CONTACT,
     DT,
     MAX_SPEED,
-    NUM_BALLS,
     PROPOSITIONS,
     RADIUS,
     WaterWorld,
@@ -28,8 +27,6 @@ from rmgeco.envs.water.world import (
 
 DEFAULT_MAX_STEPS = 600
 """The reference's time limit (``reward_machines/envs/__init__.py``)."""
-OBSERVATION_SIZE = 4 + 4 * NUM_BALLS
-"""52: the agent's position and velocity, then each ball's relative to the agent's."""
 RELATIVE_SPEED = BALL_SPEED + MAX_SPEED
 """120: the largest speed of a ball relative to the agent, per component (the scale)."""
 

@@ -25,7 +25,7 @@ from typing import Any, Literal
 import jax
 
 from rmgeco.core.context import Context
-from rmgeco.core.task import Resolution, ReturnBounds
+from rmgeco.core.task import Resolution, ReturnBounds, check_known
 from rmgeco.envs.machine_paid import MachinePaid, shipped_machine
 from rmgeco.envs.step_limit import check_max_steps
 from rmgeco.envs.water.env import DEFAULT_MAX_STEPS, Water, water_params
@@ -68,10 +68,7 @@ class WaterTask(MachinePaid):
     reward_source: Literal["env", "rm"] = "rm"
 
     def __post_init__(self) -> None:
-        unknown = sorted(set(self.options) - OPTIONS)
-        if unknown:
-            raise ValueError(f"water: unknown option(s) {', '.join(map(repr, unknown))}; "
-                             f"allowed: {', '.join(sorted(OPTIONS))}")  # fmt: skip
+        check_known("water", self.options, OPTIONS)
         # Name a bad option here, not at the first context.
         task_machine(self.options.get("task", "t1"))
         map_number(self.options.get("map", 1))
@@ -83,10 +80,7 @@ class WaterTask(MachinePaid):
 
     def context(self, description: Mapping[str, Any]) -> Context:
         """A context from its description: ``task`` and/or ``map`` over the options."""
-        unknown = sorted(set(description) - DESCRIPTION_KEYS)
-        if unknown:
-            raise ValueError(f"water context: unknown key(s) {', '.join(map(repr, unknown))}; "
-                             f"allowed: {', '.join(sorted(DESCRIPTION_KEYS))}")  # fmt: skip
+        check_known("water context", description, DESCRIPTION_KEYS, "key(s)")
         merged = {**self.options, **description}
         params = water_params(map_number(merged.get("map", 1)),
                               merged.get("max_steps", DEFAULT_MAX_STEPS))  # fmt: skip
