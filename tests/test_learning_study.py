@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from rmgeco.algorithms import algo_preset as config_of
+from rmgeco.algorithms.dhrm import DHRMConfig
 from rmgeco.algorithms.qlearning import QLearningConfig
 from rmgeco.cli import main
 from rmgeco.experiments.learning import (
@@ -198,8 +199,14 @@ def test_the_water_presets_are_the_published_protocol_and_quick_fits_the_cpu() -
         20, 2_000_000, tuple(f"map={i}" for i in range(1, 11)))  # fmt: skip
     assert study.train.algo == config_of("dqn-water") and study.train.algo.crm_scales_replay
     assert [study.train_config(v).counterfactual for v in study.variants] == [
-        False, False, True, True]  # fmt: skip
-    assert all(study.train_config(v).abstract_state for v in study.variants)
+        False, False, True, True, False, False]  # fmt: skip
+    assert [study.train_config(v).abstract_state for v in study.variants] == [True] * 4 + [
+        False] * 2  # fmt: skip
+    hrm = study.train_config("RS+HRM")
+    assert hrm.reward_shaping and hrm.algo == DHRMConfig()  # the published DHRM
+    quick_hrm = get_preset("water", quick_run=True).train_config("HRM").algo
+    assert (quick_hrm.q_hidden, quick_hrm.learning_rate, quick_hrm.scales_replay) == (
+        (128, 128), 1e-4, False)  # fmt: skip
     assert study.train.abstract_state_kind == "machine_state"
     assert sorted(c.description["task"] for c in study.context_groups()[3].source) == sorted(
         f"t{i}" for i in range(1, 11))  # fmt: skip

@@ -21,6 +21,7 @@ ALGORITHMS: dict[str, str] = {
     "qlearning": "rmgeco.algorithms.qlearning",  # tabular Q-learning
     "pqn": "rmgeco.algorithms.pqn",  # PQN
     "hrm": "rmgeco.algorithms.hrm",  # tabular HRM: options over the RM's edges
+    "dhrm": "rmgeco.algorithms.dhrm",  # deep HRM: option and controller DQNs
 }
 """Algorithm name -> the module whose ``ALGORITHM`` registers it."""
 _REGISTERED: dict[str, AlgorithmSpec] = {}

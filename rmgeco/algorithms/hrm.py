@@ -36,6 +36,14 @@ import jax.numpy as jnp
 from flax import struct
 
 from rmgeco.algorithms.inputs import Inputs, Params
+from rmgeco.algorithms.options import (
+    Ended,
+    Running,
+    advance,
+    keep_or_start,
+    none_running,
+    option_rewards,
+)
 from rmgeco.algorithms.protocol import AlgorithmSpec, Featurize, NetworkSpec, Supports
 from rmgeco.algorithms.qlearning import TableMethods, epsilon_greedy, observation_index
 from rmgeco.algorithms.replay_buffer import Transition
@@ -92,26 +100,6 @@ class OptionTables(nn.Module):
         return self.param("controller", fill, shape)[row, rm_id, u]
 
 
-class Running(struct.PyTreeNode):
-    """The option being executed (``slot`` -1: none) and what the controller needs of it."""
-
-    slot: jax.Array  # int32: the edge slot of (rm, u) it follows
-    rm: jax.Array  # int32: the context whose machine it belongs to
-    u: jax.Array  # int32: the RM state it started in (and runs in)
-    obs: Any  # the observation it started from
-    ret: jax.Array  # float32: the discounted sum of its rewards so far
-    discount: jax.Array  # float32: gamma^k after its k steps
-
-
-class Ended(Running):
-    """An option that ended on the latest step: the controller's SMDP experience."""
-
-    next_obs: Any
-    next_u: jax.Array  # int32: the RM state it ended in
-    terminated: jax.Array  # bool: the episode terminated there (no bootstrap)
-    valid: jax.Array  # bool: an option ended on the latest step
-
-
 class HRMAgent(struct.PyTreeNode):
     """One seed's tables, its running option, and the latest step's experience."""
 
@@ -142,11 +130,7 @@ class HRM(TableMethods):
         params = Params(q=network.init(key, row, inputs.rm_id, inputs.rm_state))
         extras = dict(example.extras or {})
         valid = jnp.zeros_like(extras.pop("valid"))
-        obs = jax.tree.map(lambda leaf: leaf[0], example.obs)
-        zero, none = jnp.float32(0), jnp.int32(-1)
-        running = Running(none, none, none, obs, zero, jnp.float32(1))
-        ended = Ended(none, none, none, obs, zero, zero, obs, none, jnp.bool_(False),
-                      jnp.bool_(False))  # fmt: skip
+        running, ended = none_running(jax.tree.map(lambda leaf: leaf[0], example.obs))
         return HRMAgent(params, example.replace(extras=extras), valid, running, ended)
 
     def act(
@@ -158,10 +142,7 @@ class HRM(TableMethods):
         option_key, action_key = jax.random.split(key)
         choice = epsilon_greedy(option_key, controller[row, rm, u], self.config.epsilon,
                                 edges >= 0)  # fmt: skip
-        running = agent.running
-        keep = running.slot >= 0
-        fresh = Running(choice, rm, u, inputs.obs, jnp.float32(0), jnp.float32(1))
-        running = jax.tree.map(lambda old, new: jnp.where(keep, old, new), running, fresh)
+        running = keep_or_start(agent.running, choice, rm, u, inputs.obs)
         action = epsilon_greedy(action_key, options[row, rm, u, running.slot],
                                 self.config.epsilon)  # fmt: skip
         return action, agent.replace(running=running)
@@ -172,20 +153,7 @@ class HRM(TableMethods):
             raise ValueError("HRM learns from the counterfactual batch (the loop builds it for "
                              "algorithms with Supports.options)")  # fmt: skip
         valid = extras.pop("valid")
-        running, config = agent.running, self.config
-        # The real step is the row of the running option's machine and state.
-        real = jnp.argmax(valid & (extras["rm"] == running.rm) & (extras["u"] == running.u))
-        next_u = extras["next_u"][real]
-        terminated = experience.terminated[real].astype(bool)
-        ret = running.ret + running.discount * experience.reward[real]
-        discount = running.discount * config.gamma
-        over = (next_u != running.u) | terminated | experience.truncated[real].astype(bool)
-        next_obs = jax.tree.map(lambda leaf: leaf[real], experience.next_obs)
-        ended = Ended(running.slot, running.rm, running.u, running.obs, ret, discount,
-                      next_obs, next_u, terminated, over)  # fmt: skip
-        none = running.replace(slot=jnp.int32(-1))
-        going = running.replace(ret=ret, discount=discount)
-        running = jax.tree.map(lambda a, b: jnp.where(over, a, b), none, going)
+        running, ended = advance(agent.running, experience, valid, extras, self.config.gamma)
         return agent.replace(latest=experience.replace(extras=extras), valid=valid,
                              running=running, ended=ended)  # fmt: skip
 
@@ -212,15 +180,14 @@ class HRM(TableMethods):
         now, after = featurize(None, batch)
         row, rm, u1, edges = _where(network, now)
         next_row, _, u_next, _ = _where(network, after)
-        left = u_next != u1
-        bonus = jnp.where(u_next[:, None] == edges, config.r_max,
-                          jnp.where(left[:, None], config.r_min, 0.0))  # fmt: skip
-        stop = left | batch.terminated.astype(bool)
+        reward, stop = option_rewards(batch.reward, u1, u_next, edges, config.r_max,
+                                      config.r_min)  # fmt: skip
+        ends = batch.terminated.astype(bool)
         if not config.bootstrap_on_truncation:
-            stop = stop | batch.truncated.astype(bool)
+            ends = ends | batch.truncated.astype(bool)
+        stop = stop | ends[:, None]
         q_next = options[next_row, rm, u1].max(-1)  # [K, E]: each option at s', still in u1
-        target = batch.reward[:, None] + bonus + config.gamma * jnp.where(stop[:, None], 0.0,
-                                                                          q_next)  # fmt: skip
+        target = reward + config.gamma * jnp.where(stop, 0.0, q_next)
         action = batch.action.astype(jnp.int32)
         slots = jnp.arange(edges.shape[-1])
         index = (row[:, None], rm[:, None], u1[:, None], slots[None, :], action[:, None])

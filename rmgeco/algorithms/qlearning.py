@@ -89,7 +89,7 @@ def observation_index(sizes: tuple[int, ...], obs: jax.Array) -> jax.Array:
 
 
 def epsilon_greedy(
-    key: jax.Array, q: jax.Array, epsilon: float, allowed: jax.Array | None = None
+    key: jax.Array, q: jax.Array, epsilon: float | jax.Array, allowed: jax.Array | None = None
 ) -> jax.Array:
     """int32 choices ``[...]`` from values ``q [..., N]``: with probability ``epsilon`` a
     uniform one, else a maximising one, ties broken uniformly (the optimistic initial values

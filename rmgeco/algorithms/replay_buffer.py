@@ -101,6 +101,18 @@ def add(buffer: ReplayBuffer, transition: Any) -> ReplayBuffer:
     )
 
 
+def add_if(buffer: ReplayBuffer, transition: Any, valid: jax.Array) -> ReplayBuffer:
+    """:func:`add` where ``valid`` (a bool scalar); otherwise the buffer unchanged (the slot
+    is rewritten with what it held, in place)."""
+    stored = jax.tree.map(lambda store: store[buffer.index], buffer.storage)
+    written = add(buffer, jax.tree.map(lambda new, old: jnp.where(valid, new, old), transition,
+                                       stored))  # fmt: skip
+    return written.replace(
+        index=jnp.where(valid, written.index, buffer.index),
+        size=jnp.where(valid, written.size, buffer.size),
+    )
+
+
 def sample(buffer: ReplayBuffer, key: jax.Array, batch_size: int) -> Any:
     """``batch_size`` transitions drawn uniformly, with replacement, from the filled slots.
 

@@ -91,8 +91,9 @@ class TrainCommand:
         name, mods = selector(args, "--algo"), selector(args, "--mods", many=True)
         asks_help = any(arg in ("-h", "--help") for arg in args)
         if mods and not asks_help and (name is None or name in algo_presets()):
-            fields = mod_fields(cast(list[str], mods))
-            check_modifications(algo_preset(cast(str, name or "dqn")), **fields)
+            algo = algo_preset(cast(str, name or "dqn"))
+            fields = mod_fields(cast(list[str], mods), algo)
+            check_modifications(fields.pop("algo", algo), **fields)
 
     @classmethod
     def defaults(cls, algo: str | None = None) -> TrainCommand:
@@ -108,7 +109,7 @@ class TrainCommand:
         return dataclasses.replace(
             self.train, checkpoint_dir=str(self.out / "checkpoint"),
             checkpoint_interval=self.train.eval_interval, resume=self.resume,
-            progress=self.progress, **mod_fields(self.mods),
+            progress=self.progress, **mod_fields(self.mods, self.train.algo),
         )  # fmt: skip
 
     def context_set(self) -> ContextSet:

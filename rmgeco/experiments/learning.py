@@ -79,10 +79,11 @@ the RM state as the reference gives it, a one-hot over every (task, state) pair 
 deterministic), every 20,000 steps."""
 WATER_MAPS = tuple(f"map={i}" for i in range(1, 11))
 """The published Water runs' start states, as :attr:`LearningStudy.groups`."""
-WATER_VARIANTS = ("AS", "AS+RS", "AS+CRM", "AS+RS+CRM")
-"""What the reference runs on Water with DQN (``scripts/run_water.sh``): plain, with RS, with
-CRM and with both; AS is the RM one-hot every one of them reads (its deep HRM is not built
-here yet)."""
+WATER_VARIANTS = ("AS", "AS+RS", "AS+CRM", "AS+RS+CRM", "HRM", "RS+HRM")
+"""What the reference runs on Water (``scripts/run_water.sh``): DQN plain, with RS, with CRM
+and with both, AS being the RM one-hot every one of them reads; deep HRM plain and with RS
+(HRM on the study's DQN: :func:`rmgeco.training.mods.hierarchical`; its networks read the
+option's and the state's one-hots, not AS)."""
 WATER_QUICK_ALGO = dataclasses.replace(
     WATER, q_hidden=(128, 128), dueling_hidden=(32,), learning_rate=1e-4,
     epsilon_decay_steps=50_000, buffer_size=1_000_000, crm_scales_replay=False,
@@ -146,7 +147,7 @@ class LearningStudy:
 
     def train_config(self, variant: str) -> TrainConfig:
         """One variant's training configuration."""
-        return dataclasses.replace(self.train, **mod_fields(variant))
+        return dataclasses.replace(self.train, **mod_fields(variant, self.train.algo))
 
     def context_groups(self) -> list[ContextSet]:
         """The contexts the variants train (and are evaluated) on: one set per group (one

@@ -5,8 +5,10 @@ they set.
 reward; ``GECO``: the GNN embedding of the RM appended, trained with the Q-network;
 ``GECOUPT``: GECO with the GNN kept fixed (the paper's name for its pretrained variant);
 ``CRM``: counterfactual experiences of every RM state (``rmgeco.training.counterfactual``);
-``HRM``: the algorithm becomes tabular HRM with its published hyperparameters
-(:mod:`rmgeco.algorithms.hrm`; ``--algo hrm`` sets them), an option per RM edge.
+``HRM``: the algorithm becomes its hierarchical counterpart (:func:`hierarchical`), an option
+per RM edge: tabular HRM with its published hyperparameters for a table
+(:mod:`rmgeco.algorithms.hrm`), deep HRM whose options share the DQN's settings for a DQN
+(:mod:`rmgeco.algorithms.dhrm`); ``--algo hrm`` / ``--algo dhrm`` set them by hand.
 A variant's name is its modifications joined by ``+`` in this order, or ``plain``.
 """
 
@@ -15,7 +17,11 @@ from __future__ import annotations
 from collections.abc import Iterable
 from typing import Any
 
+from rmgeco.algorithms import spec_of
+from rmgeco.algorithms.dhrm import options_like
+from rmgeco.algorithms.dqn import DQNConfig
 from rmgeco.algorithms.hrm import HRMConfig
+from rmgeco.algorithms.qlearning import QLearningConfig
 
 MODS = ("AS", "RS", "GECO", "GECOUPT", "CRM", "QRM", "HRM")
 _FIELDS: dict[str, dict[str, Any]] = {
@@ -31,7 +37,7 @@ _FIELDS: dict[str, dict[str, Any]] = {
         "abstract_state": True,
         "abstract_state_kind": "machine_state",
     },
-    "HRM": {"algo": HRMConfig()},
+    "HRM": {},  # the algorithm: hierarchical(algo)
 }
 
 
@@ -54,12 +60,29 @@ def parse_mods(mods: str | Iterable[str]) -> tuple[str, ...]:
     return tuple(name for name in MODS if name in upper)
 
 
-def mod_fields(mods: str | Iterable[str]) -> dict[str, Any]:
-    """The TrainConfig fields the modifications set (pass to ``dataclasses.replace``)."""
+def mod_fields(mods: str | Iterable[str], algo: Any = None) -> dict[str, Any]:
+    """The TrainConfig fields the modifications set (pass to ``dataclasses.replace``);
+    ``algo``: the algorithm config they modify (HRM replaces it, :func:`hierarchical`)."""
     fields: dict[str, Any] = {}
     for name in parse_mods(mods):
         fields |= _FIELDS[name]
+        if name == "HRM":
+            fields["algo"] = hierarchical(algo)
     return fields
+
+
+def hierarchical(algo: Any = None) -> Any:
+    """What HRM makes of ``algo``: itself when it learns options already, tabular HRM for
+    Q-learning (and for None), deep HRM on the DQN's settings for a DQN
+    (:func:`~rmgeco.algorithms.dhrm.options_like`); ValueError for the others."""
+    if algo is None or isinstance(algo, QLearningConfig):
+        return HRMConfig()
+    if spec_of(algo).supports.options:
+        return algo
+    if isinstance(algo, DQNConfig):
+        return options_like(algo)
+    raise ValueError(f"HRM on {algo.name}: the options are learnt by Q-learning (tabular HRM) "
+                     "or DQN (deep HRM); give --algo qlearning, dqn, hrm or dhrm")  # fmt: skip
 
 
 def variant_name(mods: str | Iterable[str]) -> str:

@@ -239,7 +239,7 @@ class TrainConfig:
         names.append(("GECOUPT" if self.geco_frozen else "GECO", self.geco))
         names.append(("CRM", self.counterfactual))
         names.append(("QRM", self.state_networks))
-        names.append(("HRM", self.algo.name == "hrm"))
+        names.append(("HRM", spec_of(self.algo).supports.options))
         return tuple(name for name, used in names if used)
 
 

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from rmgeco.algorithms import make_algorithm
+from rmgeco.algorithms.dhrm import DHRMConfig
 from rmgeco.algorithms.dqn import DEFAULT
 from rmgeco.algorithms.hrm import HRMConfig
 from rmgeco.algorithms.pqn import PQNConfig, lambda_returns, learning_rate_schedule
@@ -205,6 +206,11 @@ LEARNERS = {
     "qlearning": dict(algo=QLearningConfig(q_init=1.0)),
     "qlearning+crm": dict(algo=QLearningConfig(q_init=1.0), counterfactual=True),
     "hrm": dict(algo=HRMConfig(q_init=1.0)),
+    "dhrm": dict(algo=DHRMConfig(q_hidden=(64, 64), dueling_hidden=(), learning_rate=1e-3,
+                                 epsilon_decay_steps=4_000, learning_starts=100,
+                                 buffer_size=5_000, controller_hidden=(64,),
+                                 controller_dueling_hidden=(), controller_learning_starts=10,
+                                 controller_target_update_interval=50)),
     "dqn+crm": dict(algo=dataclasses.replace(DEFAULT, train_interval=1,
                                              epsilon_decay_steps=4_000), counterfactual=True,
                     abstract_state=True, abstract_state_kind="rm_state", reward_shaping=True),

@@ -108,3 +108,15 @@ def test_buffer_under_vmap_over_three_seeds():
         held = set((int(offsets[seed]) + np.arange(steps - capacity, steps)).tolist())
         assert set(np.asarray(samples.action[seed]).tolist()) <= held
         np.testing.assert_array_equal(samples.extras["rm_id"][seed], samples.action[seed] * 100)
+
+
+def test_add_if_writes_only_where_valid() -> None:
+    state = buffer.init(_transition(0), capacity=2)
+    state = buffer.add_if(state, _transition(5), jnp.bool_(False))
+    assert (int(state.index), int(state.size)) == (0, 0)
+    assert int(state.storage.action[0]) == 0  # the slot kept what it held
+    state = buffer.add_if(state, _transition(5), jnp.bool_(True))
+    state = buffer.add_if(state, _transition(6), jnp.bool_(True))
+    state = buffer.add_if(state, _transition(7), jnp.bool_(False))  # full: 5 is not overwritten
+    assert (int(state.index), int(state.size)) == (0, 2)
+    np.testing.assert_array_equal(state.storage.action, [5, 6])
