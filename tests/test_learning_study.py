@@ -207,6 +207,9 @@ def test_the_water_presets_are_the_published_protocol_and_quick_fits_the_cpu() -
     quick_hrm = get_preset("water", quick_run=True).train_config("HRM").algo
     assert (quick_hrm.q_hidden, quick_hrm.learning_rate, quick_hrm.scales_replay) == (
         (128, 128), 1e-4, False)  # fmt: skip
+    assert quick_hrm.controller_hidden == (64, 64)
+    assert "hrm_algo" not in study.to_dict()  # unset: older folders' hashes unchanged
+    assert get_preset("water", quick_run=True).to_dict()["hrm_algo"]["name"] == "dhrm"
     assert study.train.abstract_state_kind == "machine_state"
     assert sorted(c.description["task"] for c in study.context_groups()[3].source) == sorted(
         f"t{i}" for i in range(1, 11))  # fmt: skip

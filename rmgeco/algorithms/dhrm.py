@@ -56,7 +56,7 @@ from rmgeco.algorithms.protocol import AlgorithmSpec, Featurize, NetworkSpec, Su
 from rmgeco.algorithms.qlearning import epsilon_greedy
 from rmgeco.algorithms.replay_buffer import Transition
 from rmgeco.field_checks import check_decay, check_fields
-from rmgeco.nn.networks import QNetwork, make_encoder
+from rmgeco.nn.networks import IndexedEncoder, QNetwork
 
 
 @dataclass(frozen=True)
@@ -138,6 +138,10 @@ class DHRMConfig:
                     "controller_dueling_hidden"),
         )  # fmt: skip
         check_decay("dhrm", self.epsilon_start, self.epsilon_end)
+        for name in ("q_hidden", "controller_hidden"):
+            if not getattr(self, name):
+                raise ValueError(f"dhrm {name}=(): each network needs at least one layer (its "
+                                 "first reads the observation and the option or state)")  # fmt: skip
         if self.target_update_interval < self.train_interval:
             raise ValueError(f"dhrm target_update_interval={self.target_update_interval} below "
                              f"train_interval={self.train_interval}: the target is copied "
@@ -174,7 +178,9 @@ def options_like(dqn: Any) -> DHRMConfig:
 
 @dataclass(frozen=True)
 class DHRMNetworks:
-    """The options' and the controller's Q-networks, and the one-hots' sizes."""
+    """The options' and the controller's Q-networks, and the sizes of what they index: each
+    reads the observation and an index, the option ``(c, u, e)`` or the pair ``(c, u)``,
+    as if its one-hot were appended (:class:`~rmgeco.nn.networks.IndexedEncoder`)."""
 
     options: QNetwork
     controller: QNetwork
@@ -182,20 +188,19 @@ class DHRMNetworks:
     num_slots: int
     num_contexts: int
 
-    def state_hot(self, rm: jax.Array, u: jax.Array) -> jax.Array:
-        """One-hot of the (machine, state) pair ``[..., C x U]``: the controller's extra input."""
-        return jax.nn.one_hot(rm * self.num_rm_states + u, self.num_contexts * self.num_rm_states)
+    def state_index(self, rm: jax.Array, u: jax.Array) -> jax.Array:
+        """The (machine, state) pair's index in ``[0, C x U)``: the controller's input."""
+        return rm * self.num_rm_states + u
 
-    def option_hot(self, rm: jax.Array, u: jax.Array, slot: jax.Array) -> jax.Array:
-        """One-hot of the option ``(c, u, e)`` ``[..., C x U x E]``: the options' extra input."""
-        index = (rm * self.num_rm_states + u) * self.num_slots + slot
-        return jax.nn.one_hot(index, self.num_contexts * self.num_rm_states * self.num_slots)
+    def option_index(self, rm: jax.Array, u: jax.Array, slot: jax.Array) -> jax.Array:
+        """The option ``(c, u, e)``'s index in ``[0, C x U x E)``: the options' input."""
+        return self.state_index(rm, u) * self.num_slots + slot
 
     def option_values(self, params: Any, obs: Any, option: jax.Array) -> jax.Array:
-        return cast(jax.Array, self.options.apply(params, obs, option))
+        return cast(jax.Array, self.options.apply(params, (obs, option)))
 
     def controller_values(self, params: Any, obs: Any, state: jax.Array) -> jax.Array:
-        return cast(jax.Array, self.controller.apply(params, obs, state))
+        return cast(jax.Array, self.controller.apply(params, (obs, state)))
 
 
 class Learner(struct.PyTreeNode):
@@ -231,10 +236,13 @@ class DHRM:
         return None
 
     def make_network(self, spec: NetworkSpec) -> DHRMNetworks:
-        config, raw = self.config, make_encoder("mlp", ())
-        options = QNetwork(spec.num_actions, raw, hidden=config.q_hidden, dueling=True,
-                           stream_hidden=config.dueling_hidden)  # fmt: skip
-        controller = QNetwork(spec.num_rm_edges, raw, hidden=config.controller_hidden,
+        config = self.config
+        states = spec.num_contexts * spec.num_rm_states
+        first, *rest = config.q_hidden
+        options = QNetwork(spec.num_actions, IndexedEncoder(first, states * spec.num_rm_edges),
+                           hidden=rest, dueling=True, stream_hidden=config.dueling_hidden)  # fmt: skip
+        first, *rest = config.controller_hidden
+        controller = QNetwork(spec.num_rm_edges, IndexedEncoder(first, states), hidden=rest,
                               dueling=True, stream_hidden=config.controller_dueling_hidden)  # fmt: skip
         return DHRMNetworks(options, controller, spec.num_rm_states, spec.num_rm_edges,
                             spec.num_contexts)  # fmt: skip
@@ -250,9 +258,9 @@ class DHRM:
         rm, u, _ = _where(inputs)
         option_key, controller_key = jax.random.split(key)
         slot = jnp.zeros_like(u)
-        options = network.options.init(option_key, inputs.obs, network.option_hot(rm, u, slot))
-        controller = network.controller.init(controller_key, inputs.obs,
-                                             network.state_hot(rm, u))  # fmt: skip
+        options = network.options.init(option_key, (inputs.obs, network.option_index(rm, u, slot)))
+        controller = network.controller.init(controller_key,
+                                             (inputs.obs, network.state_index(rm, u)))  # fmt: skip
         extras = dict(example.extras or {})
         rows_per_step = int(extras.pop("valid").shape[0])
         row = jax.tree.map(lambda leaf: leaf[0], example.replace(extras=extras))
@@ -276,11 +284,11 @@ class DHRM:
         rm, u, edges = _where(inputs)
         option_key, action_key = jax.random.split(key)
         values = network.controller_values(agent.controller.params, inputs.obs,
-                                           network.state_hot(rm, u))  # fmt: skip
+                                           network.state_index(rm, u))  # fmt: skip
         choice = epsilon_greedy(option_key, values, self.config.controller_epsilon, edges >= 0)
         running = keep_or_start(agent.running, choice, rm, u, inputs.obs)
         q = network.option_values(agent.options.params, inputs.obs,
-                                  network.option_hot(rm, u, running.slot))  # fmt: skip
+                                  network.option_index(rm, u, running.slot))  # fmt: skip
         action = epsilon_greedy(action_key, q, self.epsilon(step))
         return action, agent.replace(running=running)
 
@@ -324,7 +332,7 @@ class DHRM:
         rm, u, edges = _where(now)  # [B], [B], [B, E]
         reward, discount = option_targets(config, rows, now, after)
         slots = jnp.broadcast_to(jnp.arange(edges.shape[-1]), edges.shape)
-        option = network.option_hot(rm[:, None], u[:, None], slots)
+        option = network.option_index(rm[:, None], u[:, None], slots)
 
         def per_slot(obs: Any) -> Any:  # each row's observation once per edge slot
             shape = edges.shape
@@ -354,10 +362,10 @@ class DHRM:
         discount = batch.extras["discount"] * going
 
         def values(params: Any, obs: Any) -> jax.Array:
-            return network.controller_values(params, obs, network.state_hot(*_where(now)[:2]))
+            return network.controller_values(params, obs, network.state_index(*_where(now)[:2]))
 
         def next_values(params: Any, obs: Any) -> jax.Array:
-            return network.controller_values(params, obs, network.state_hot(*_where(after)[:2]))
+            return network.controller_values(params, obs, network.state_index(*_where(after)[:2]))
 
         learner, _ = self._step(agent.controller, values, now.obs, after.obs,
                                 batch.action.astype(jnp.int32), batch.reward, discount,
@@ -406,9 +414,11 @@ class DHRM:
     def greedy(self, network: DHRMNetworks, params: Params, inputs: Inputs) -> jax.Array:
         rm, u, edges = _where(inputs)
         values = network.controller_values(params.q["controller"], inputs.obs,
-                                           network.state_hot(rm, u))  # fmt: skip
+                                           network.state_index(rm, u))  # fmt: skip
         slot = jnp.argmax(jnp.where(edges >= 0, values, -jnp.inf), -1)
-        q = network.option_values(params.q["options"], inputs.obs, network.option_hot(rm, u, slot))
+        q = network.option_values(
+            params.q["options"], inputs.obs, network.option_index(rm, u, slot)
+        )
         return jnp.argmax(q, -1).astype(jnp.int32)
 
     def params(self, agent: DHRMAgent) -> Params:

@@ -43,7 +43,7 @@ from rmgeco.experiments.learning_scores import (
 from rmgeco.experiments.store import ResultsStore
 from rmgeco.experiments.study_config import resolution_label
 from rmgeco.experiments.units import Unit, store_rows
-from rmgeco.training.mods import mod_fields, variant_name
+from rmgeco.training.mods import hierarchical, mod_fields, variant_name
 from rmgeco.training.runner import Runner
 from rmgeco.training.setup import make_grouped_setup, make_setup
 from rmgeco.training.train_config import TrainConfig
@@ -92,6 +92,12 @@ WATER_QUICK_ALGO = dataclasses.replace(
 learning ten times faster, exploring over the first tenth of its budget, and CRM's batch
 left at 32 rows (the published scaling, a batch of 2,464, trains 20 times slower here), with
 a buffer of 1,000,000 rows (13,000 steps of CRM's 77 rows, every step of the others)."""
+WATER_QUICK_HRM = dataclasses.replace(
+    hierarchical(WATER_QUICK_ALGO), controller_hidden=(64, 64), controller_dueling_hidden=(16,)
+)  # fmt: skip
+"""``--quick``'s deep HRM: options on ``WATER_QUICK_ALGO``'s settings (HRM's counterpart of
+it), the controller at a quarter of the published width (2 x 64, streams of 16; at the
+published 2 x 256 it took two thirds of the run's time)."""
 
 
 @dataclass(frozen=True)
@@ -125,6 +131,10 @@ class LearningStudy:
     """The median score the study reports the first step of."""
     train: Annotated[TrainConfig, tyro.conf.arg(name="")] = OFFICE_PROTOCOL
     """Every variant's training configuration (the variants set the modifications)."""
+    hrm_algo: Annotated[Any, tyro.conf.Suppress] = None
+    """The HRM variants' algorithm (an ``hrm`` or ``dhrm`` config); None: the hierarchical
+    counterpart of ``train.algo`` (:func:`rmgeco.training.mods.hierarchical`). Set by presets
+    (Water's ``--quick``: a smaller controller)."""
 
     def __post_init__(self) -> None:
         if self.num_contexts < 1:
@@ -147,7 +157,9 @@ class LearningStudy:
 
     def train_config(self, variant: str) -> TrainConfig:
         """One variant's training configuration."""
-        return dataclasses.replace(self.train, **mod_fields(variant, self.train.algo))
+        # Only the HRM modification reads the algorithm it is given, and keeps an hrm_algo.
+        algo = self.train.algo if self.hrm_algo is None else self.hrm_algo
+        return dataclasses.replace(self.train, **mod_fields(variant, algo))
 
     def context_groups(self) -> list[ContextSet]:
         """The contexts the variants train (and are evaluated) on: one set per group (one
@@ -170,12 +182,14 @@ class LearningStudy:
                 for v in self.variants]  # fmt: skip
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-able (what the results store hashes), the algorithm's name included. Fields
+        """JSON-able (what the results store hashes), the algorithms' names included. Fields
         added on 2026-12-24 are left out while unset, so older folders still resume."""
         fields = dataclasses.asdict(self)
-        for name in ("task_options", "groups"):
+        for name in ("task_options", "groups", "hrm_algo"):
             if not fields[name]:
                 del fields[name]
+        if self.hrm_algo is not None:
+            fields["hrm_algo"] = {"name": self.hrm_algo.name, **fields["hrm_algo"]}
         return {**fields, "train": self.train.to_dict()}
 
 

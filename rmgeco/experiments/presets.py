@@ -25,6 +25,7 @@ from rmgeco.experiments.learning import (
     WATER_MAPS,
     WATER_PROTOCOL,
     WATER_QUICK_ALGO,
+    WATER_QUICK_HRM,
     WATER_VARIANTS,
     LearningStudy,
 )
@@ -173,13 +174,16 @@ PRESETS: dict[str, Study] = {
 _WATER_QUICK = dataclasses.replace(WATER_PROTOCOL, algo=WATER_QUICK_ALGO, num_seeds=4,
                                    total_steps=500_000, eval_interval=50_000)  # fmt: skip
 QUICK: dict[str, Study] = {
-    name: dataclasses.replace(study, groups=WATER_MAPS[:2], train=_WATER_QUICK)
+    name: dataclasses.replace(
+        study, groups=WATER_MAPS[:2], train=_WATER_QUICK, hrm_algo=WATER_QUICK_HRM
+    )
     for name, study in PRESETS.items()
     if isinstance(study, LearningStudy) and study.setting == "water"
 }
 """Quick forms of their own, where :func:`quick`'s general rule would not fit (Water: the
 published network is GPU-sized): two start states, 2 runs each, a smaller network
-(:data:`rmgeco.experiments.learning.WATER_QUICK_ALGO`), 500,000 steps, greedy evaluations
+(:data:`rmgeco.experiments.learning.WATER_QUICK_ALGO`, and for HRM ``WATER_QUICK_HRM``),
+500,000 steps, greedy evaluations
 every 50,000 (an evaluation of Water's ten 600-step tasks costs seconds here: at every
 20,000 they took most of the study's time)."""
 

@@ -94,6 +94,24 @@ def make_encoder(kind: str, hidden: Sequence[int] = (32, 32, 32)) -> nn.Module:
     raise ValueError(f"unknown encoder kind {kind!r}; allowed: {', '.join(sorted(ENCODER_READS))}")
 
 
+class IndexedEncoder(nn.Module):
+    """``(observation [..., D], index [...])`` -> ``relu(Dense(obs) + row[index])``
+    ``[..., features]``: a ReLU layer over the observation with the index's one-hot appended,
+    without multiplying the one-hot's zeros (deep HRM's option and machine state, whose
+    one-hots are a thousand wide in Water)."""
+
+    features: int
+    num_indices: int
+
+    @nn.compact
+    def __call__(self, inputs: tuple[jax.Array, jax.Array]) -> jax.Array:
+        obs, index = inputs
+        x = nn.Dense(self.features)(obs.astype(jnp.float32))
+        rows = nn.Embed(self.num_indices, self.features,
+                        embedding_init=nn.initializers.lecun_normal())  # fmt: skip
+        return nn.relu(x + rows(index))
+
+
 class PerStateQNetwork(nn.Module):
     """QRM's Q-functions (Toro Icarte et al. 2018): one MLP per slot, a (machine, state) pair,
     each with its own parameters. The slot is the argmax of ``abstract_state``, a one-hot over

@@ -10,6 +10,7 @@ import pytest
 
 from rmgeco.nn.networks import (
     CNNEncoder,
+    IndexedEncoder,
     MixedEncoder,
     MLPEncoder,
     PerStateQNetwork,
@@ -166,3 +167,14 @@ def test_per_state_networks_run_each_samples_own_slot() -> None:
     assert not np.allclose(np.asarray(layers["kernel_0"][0]), np.asarray(layers["kernel_0"][1]))
     with pytest.raises(ValueError, match="read their slot from the abstract state"):
         network.init(KEY, obs)
+
+
+def test_an_indexed_encoder_is_the_dense_layer_of_the_observation_with_the_index_one_hot() -> None:
+    encoder = IndexedEncoder(features=4, num_indices=5)
+    obs, index = jnp.asarray([[0.5, -1.0, 2.0], [1.0, 0.0, -0.5]]), jnp.asarray([3, 0])
+    params = encoder.init(jax.random.key(0), (obs, index))["params"]
+    # The same layer written as one Dense over [obs, one_hot(index)]
+    kernel = jnp.concatenate([params["Dense_0"]["kernel"], params["Embed_0"]["embedding"]])
+    joined = jnp.concatenate([obs, jax.nn.one_hot(index, 5)], -1)
+    want = jax.nn.relu(joined @ kernel + params["Dense_0"]["bias"])
+    np.testing.assert_allclose(encoder.apply({"params": params}, (obs, index)), want, rtol=1e-6)
