@@ -219,6 +219,22 @@ def test_the_other_settings_presets_set_up(name: str) -> None:
     assert source.graphs is not None and set(sets) == {"source", "target"}
 
 
+@pytest.mark.parametrize("space", ["tasks", "maps"])
+def test_the_craft_transfer_presets_hold_out_a_context_and_embed_the_machines(space) -> None:
+    from rmgeco.experiments.units import context_set
+    from rmgeco.training.setup import make_setup
+
+    config = PRESETS[f"craft-{space}"]
+    largest = max(config.source_sizes)
+    contexts = context_set(config, config.resolution_names[0], largest)
+    assert contexts.setting == "craft" and len(contexts.source) == largest
+    described = [c.description for c in (*contexts.source, *contexts.target)]
+    key = {"tasks": "task", "maps": "map"}[space]
+    assert len({d[key] for d in described}) == largest + 1  # the target's is unseen
+    _, source, sets = make_setup(config.train_config("AS+RS+GECO", "source"), contexts)
+    assert source.graphs is not None and set(sets) == {"source", "target"}
+
+
 def test_a_study_stored_in_the_flat_form_keeps_its_identity(tmp_path: Path) -> None:
     from rmgeco.experiments.legacy import flat_form, study_identity
     from rmgeco.experiments.store import config_hash

@@ -30,6 +30,7 @@ from rmgeco.experiments.learning_plot import (
     learning_figure,
     percentile_curves,
 )
+from rmgeco.experiments.learning_scores import best_training_rates, training_curves
 from rmgeco.experiments.presets import get_preset
 from rmgeco.experiments.store import ResultsStore
 from rmgeco.training.episodes import new_episode, start_episodes
@@ -173,11 +174,30 @@ def test_a_grouped_learning_study_scores_each_group_by_its_own_optima(tmp_path: 
         get_preset("craft"), groups=("map=1", "map=2"), num_contexts=2, variants=("CRM",),
         train=dataclasses.replace(get_preset("craft").train, num_seeds=2, total_steps=2_000,
                                   eval_interval=1_000, progress=False))  # fmt: skip
-    run_learning_study(study, tmp_path / "study", report=lambda _: None)
+    text = run_learning_study(study, tmp_path / "study", report=lambda _: None)
     rows = list(csv.DictReader((tmp_path / "study" / "evals.csv").open()))
     assert {(r["seed"], r["group"]) for r in rows} == {("0", "0"), ("1", "1")}
     rates = [optimal_rates(g) for g in study.context_groups()]
     assert not np.array_equal(rates[0], rates[1])  # two maps, two optima per task
+    # The published metric beside the greedy one: the last 1,000 training episodes
+    metrics = list(csv.DictReader((tmp_path / "study" / "metrics.csv").open()))
+    published = [r for r in metrics if r["metric"] == "train_score"]
+    assert {int(r["step"]) for r in published} == {1_000, 2_000}
+    assert all(0.0 <= float(r["value"]) <= 1.0 for r in published)
+    assert "The published metric: each of a seed's last 1,000 training episodes" in text
+
+
+def test_the_published_metric_averages_the_last_episodes_not_the_contexts() -> None:
+    row = lambda seed, context, episodes, rate, best=None: {  # noqa: E731
+        "variant": "A", "seed": seed, "step": 10, "context": context, "episodes": episodes,
+        "rate": rate, "best_rate": best, "group": 0}  # fmt: skip
+    rows = [row(0, 0, 3, 0.1, 0.2), row(0, 1, 1, 0.4, 0.5), row(1, 0, 0, None), row(1, 1, 0, None)]
+    steps, scores = training_curves(rows, np.asarray([0.2, 0.5]))["A"]
+    # seed 0: (3 x 0.1 / 0.2 + 1 x 0.4 / 0.5) / 4 episodes; seed 1 has none yet: 0
+    assert steps.tolist() == [10] and scores[:, 0] == pytest.approx([(1.5 + 0.8) / 4, 0.0])
+    best = best_training_rates(rows, 1, 2)
+    assert best.tolist() == [[0.2, 0.5]]  # the best training episode of each context
+    assert np.isinf(best_training_rates([row(0, 0, 1, 0.0, 0.0)], 1, 2)).all()  # none rewarded
 
 
 def test_without_an_exact_optimum_the_best_episode_of_the_study_normalises() -> None:

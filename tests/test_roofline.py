@@ -114,6 +114,7 @@ def test_bench_reports_the_roof_of_each_variant(tmp_path, monkeypatch):
         variants=("plain",),
         sb3_steps=5,
         algos=("dqn",),
+        water=(),
     )
     result = run_train_bench(config)
     row = result["variants"]["plain"]
@@ -129,7 +130,7 @@ def test_bench_reports_the_roof_of_each_variant(tmp_path, monkeypatch):
     table = format_table(result)
     assert "roof steps/s" in table and "dense-matmul peak" in table
     off = run_train_bench(dataclasses.replace(config, roofline=False, algos=("dqn", "pqn"),
-                                              sb3_steps=0))  # fmt: skip
+                                              sb3_steps=0, water=("AS",), water_seeds=2))  # fmt: skip
     assert "roof_steps_per_s" not in off["variants"]["plain"] and off["matmul_peak_gflops"] is None
     assert "roof steps/s" in format_table(off)  # the header stays; the cells say "-"
     pqn = off["pqn"]["plain"]
@@ -137,3 +138,10 @@ def test_bench_reports_the_roof_of_each_variant(tmp_path, monkeypatch):
         pqn["steps_per_s"] / off["variants"]["plain"]["steps_per_s"]
     )
     assert "| PQN plain |" in format_table(off)
+    water = off["water"]["AS"]  # Water's DQN beside, over the same run's plain GN DQN
+    assert water["ratio_to_dqn"] == pytest.approx(
+        water["steps_per_s"] / off["variants"]["plain"]["steps_per_s"]
+    )
+    assert "| Water DQN AS |" in format_table(off) and "Water rows:" in format_table(off)
+    with pytest.raises(ValueError, match="unknown water variants"):
+        TrainBenchConfig(water=("AS+GECO",))

@@ -1,5 +1,5 @@
-"""Training throughput: plain, AS+RS and AS+RS+GECO with DQN and with PQN, and the paper's
-SB3 stack beside them.
+"""Training throughput: plain, AS+RS and AS+RS+GECO with DQN and with PQN, the paper's SB3
+stack beside them, and deep RL on the Water world in the same run.
 
 The task is the one of the issue and of the paper's Fig. 3: Grid Navigation on the 4x4 map,
 10 source contexts of the ``obstacles`` space, 1x1 sectors, the ``paper`` hyperparameters,
@@ -11,6 +11,11 @@ steady chunks after it. ``benchmarks/sb3_baseline.py`` (the ``sb3-pyg`` extra) r
 with Stable-Baselines3's DQN and a PyG GAT feature extractor, as one process per core that
 rmgeco trains on (its host devices), side by side with other seeds, and the ratio is taken in
 the same run on that equal hardware (and per core: every row has ``steps_per_s_per_core``).
+
+Water (``water``): the variants of ``rmgeco reproduce water --quick`` at its network widths
+(DQN with AS and with AS+CRM, deep HRM), on start state 1's ten tasks in turn, timed the
+same way with ``water_seeds`` seeds, so that Water's deep training is read beside Multi-Taxi's
+DQN (``ratio_to_dqn``: over the paper DQN's plain GN speed of the same run).
 
 Each variant also gets its arithmetic roof (:mod:`rmgeco.bench.roofline`): XLA's count of
 its floating-point operations per env step, the GFLOP/s that its speed means, and the steps/s
@@ -35,7 +40,10 @@ from rmgeco.algorithms.dqn import PAPER
 from rmgeco.algorithms.pqn import PQNConfig
 from rmgeco.bench.record import significant
 from rmgeco.bench.roofline import matmul_peak_gflops, step_flops
+from rmgeco.core.contexts import ContextSet
 from rmgeco.core.registry import get_context_space
+from rmgeco.experiments.learning import LearningStudy
+from rmgeco.experiments.presets import get_preset
 from rmgeco.training.setup import make_setup
 from rmgeco.training.train import Trainer, seed_keys
 from rmgeco.training.train_config import TrainConfig
@@ -46,6 +54,8 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "AS+RS+GECO": {"abstract_state": True, "reward_shaping": True, "geco": True},
 }
 ALGOS: dict[str, Any] = {"dqn": PAPER, "pqn": PQNConfig()}
+WATER_VARIANTS = ("AS", "AS+CRM", "HRM")
+"""Water's variants timed: DQN with the RM one-hot, with CRM, and deep HRM."""
 """The algorithms timed: DQN with the paper's hyperparameters, PQN with its defaults."""
 SB3_SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "sb3_baseline.py"
 
@@ -74,9 +84,13 @@ class TrainBenchConfig:
     """Root seed of the contexts and the runs."""
     roofline: bool = True
     """Count each variant's FLOPs per env step and measure the matmul peak (the roof)."""
+    water: tuple[str, ...] = WATER_VARIANTS
+    """Water variants of ``water --quick`` to time beside (() skips Water)."""
+    water_seeds: int = 4
+    """Seeds of each Water variant (``water --quick`` trains 4)."""
 
     def __post_init__(self) -> None:
-        for name in ("steps", "chunk", "seeds", "num_source"):
+        for name in ("steps", "chunk", "seeds", "num_source", "water_seeds"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name}: {getattr(self, name)}; give a positive number")
         if self.steps % self.chunk:
@@ -84,6 +98,10 @@ class TrainBenchConfig:
         unknown = [v for v in self.variants if v not in VARIANTS]
         if unknown:
             raise ValueError(f"unknown variants {unknown}; allowed: {', '.join(VARIANTS)}")
+        unknown = [v for v in self.water if v not in WATER_VARIANTS]
+        if unknown:
+            raise ValueError(f"unknown water variants {unknown}; allowed: "
+                             f"{', '.join(WATER_VARIANTS)}")  # fmt: skip
         unknown = [a for a in self.algos if a not in ALGOS]
         if unknown or not self.algos:
             raise ValueError(f"algos {self.algos}; allowed: one or more of {', '.join(ALGOS)}")
@@ -99,6 +117,22 @@ def time_variant(config: TrainBenchConfig, name: str, algo: str = "dqn") -> dict
         total_steps=config.steps + config.chunk, seed=config.seed, progress=False,
     )  # fmt: skip
     train_config = dataclasses.replace(train_config, **VARIANTS[name])
+    return _time_chunks(config, train_config, contexts)
+
+
+def time_water(config: TrainBenchConfig, name: str) -> dict[str, float]:
+    """Like :func:`time_variant`, for one of ``water --quick``'s variants on start state 1."""
+    study = get_preset("water", quick_run=True)
+    assert isinstance(study, LearningStudy)
+    train_config = dataclasses.replace(
+        study.train_config(name), num_seeds=config.water_seeds, eval_interval=config.chunk,
+        total_steps=config.steps + config.chunk, seed=config.seed, progress=False,
+    )  # fmt: skip
+    return _time_chunks(config, train_config, study.context_groups()[0])
+
+
+def _time_chunks(config: TrainBenchConfig, train_config: TrainConfig,
+                 contexts: ContextSet) -> dict[str, float]:  # fmt: skip
     setup, source, _ = make_setup(train_config, contexts, ("source",))
     trainer = Trainer(setup, source)
     state = trainer.init(seed_keys(train_config))
@@ -113,7 +147,7 @@ def time_variant(config: TrainBenchConfig, name: str, algo: str = "dqn") -> dict
     jax.block_until_ready(stats)
     seconds = time.perf_counter() - began
     result = {
-        "steps_per_s": config.steps * config.seeds / seconds,
+        "steps_per_s": config.steps * train_config.num_seeds / seconds,
         "compile_seconds": compile_seconds,
         "run_seeds": trainer.num_run_seeds,
     }
@@ -156,13 +190,14 @@ def run_train_bench(config: TrainBenchConfig) -> dict[str, Any]:
     ``ratio_to_dqn``, the same variant's DQN speed in this run)."""
     timed = {algo: {name: time_variant(config, name, algo) for name in config.variants}
              for algo in config.algos}  # fmt: skip
+    water = {name: time_water(config, name) for name in config.water}
     peak = matmul_peak_gflops() if config.roofline else None
     if peak is not None:
-        for result in (r for rows in timed.values() for r in rows.values()):
+        for result in (r for rows in (*timed.values(), water) for r in rows.values()):
             result["roof_steps_per_s"] = peak * 1e9 / result["flops_per_step"]
     cores = jax.local_device_count()  # rmgeco's seeds run over one host device per core
     sb3 = sb3_baseline(config, cores)
-    for result in (r for rows in timed.values() for r in rows.values()):
+    for result in (r for rows in (*timed.values(), water) for r in rows.values()):
         result["steps_per_s_per_core"] = result["steps_per_s"] / cores
     if "steps_per_s" in sb3:  # equal hardware: SB3 on as many cores, one process each
         for result in timed.get("dqn", {}).values():
@@ -170,9 +205,14 @@ def run_train_bench(config: TrainBenchConfig) -> dict[str, Any]:
     for name, result in timed.get("pqn", {}).items():
         if "dqn" in timed:
             result["ratio_to_dqn"] = result["steps_per_s"] / timed["dqn"][name]["steps_per_s"]
+    plain = timed.get("dqn", {}).get("plain")
+    for result in water.values():
+        if plain is not None:
+            result["ratio_to_dqn"] = result["steps_per_s"] / plain["steps_per_s"]
     return {
         "variants": timed.get("dqn", {}),
         "pqn": timed.get("pqn", {}),
+        "water": water,
         "sb3": sb3,
         "matmul_peak_gflops": peak,
         "devices": jax.local_device_count(),
@@ -200,6 +240,8 @@ def format_table(result: dict[str, Any]) -> str:
     # In VARIANTS' order, whatever the order of the keys (a record's JSON sorts them).
     rows = [(f"{algo.upper()} {name}", result[key][name]) for algo, key in (("dqn", "variants"),
             ("pqn", "pqn")) for name in VARIANTS if name in result.get(key, {})]  # fmt: skip
+    rows += [(f"Water {'deep HRM' if name == 'HRM' else f'DQN {name}'}", result["water"][name])
+             for name in WATER_VARIANTS if name in result.get("water", {})]  # fmt: skip
     for name, row in rows:
         ratio = f"{row['ratio_to_sb3']:,.0f}" if "ratio_to_sb3" in row else "-"
         to_dqn = f"{row['ratio_to_dqn']:.1f}" if "ratio_to_dqn" in row else "-"
@@ -218,6 +260,11 @@ def format_table(result: dict[str, Any]) -> str:
                   "processes side by side, one per core rmgeco used."]  # fmt: skip
     else:
         lines += ["", f"SB3 baseline: {sb3['skipped']}."]
+    if result.get("water"):
+        lines += ["", f"Water rows: `rmgeco reproduce water --quick`'s networks (DQN 2 x 128, "
+                  f"streams of 32; HRM's controller 2 x 64), {config['water_seeds']} seeds on "
+                  "start state 1's ten tasks in turn, timed the same way; x DQN: over the "
+                  "paper DQN's plain GN speed above."]  # fmt: skip
     if result.get("matmul_peak_gflops"):
         lines += ["", "Roof: the steps/s at the dense-matmul peak (1024^2 float32 matmuls on "
                   f"every device at once) of {significant(result['matmul_peak_gflops'])} "

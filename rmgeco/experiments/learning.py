@@ -17,6 +17,7 @@ median curves with their 25-75 % bands (:mod:`rmgeco.experiments.learning_plot`)
 from __future__ import annotations
 
 import dataclasses
+import json
 import time
 from collections import defaultdict
 from collections.abc import Callable, Mapping, Sequence
@@ -36,9 +37,11 @@ from rmgeco.experiments.executors import StudyProgress
 from rmgeco.experiments.learning_scores import (
     PERCENTILES,
     best_rates,
+    best_training_rates,
     optimal_rates,
     percentile_rows,
     score_curves,
+    training_curves,
 )
 from rmgeco.experiments.store import ResultsStore
 from rmgeco.experiments.study_config import resolution_label
@@ -56,12 +59,14 @@ OFFICE_PROTOCOL = TrainConfig(
 hyperparameters, tasks in turn, 1e5 steps, 60 seeds; one greedy episode per evaluation (the
 env and its start are deterministic)."""
 
-CRAFT_PROTOCOL = dataclasses.replace(OFFICE_PROTOCOL, total_steps=2_000_000, eval_interval=20_000)
+CRAFT_PROTOCOL = dataclasses.replace(OFFICE_PROTOCOL, total_steps=2_000_000, eval_interval=20_000,
+                                     recent_episodes=1000)  # fmt: skip
 """The published Craft protocol (``reference/craft-water-hrm-facts.md``): Office's learner,
 2e6 steps; 60 runs, 6 on each of maps 1-10 (:data:`CRAFT_MAPS`). Greedy evaluations every
 20,000 steps (100 points; the published curves read the training episodes every 10,000):
 HRM's greedy episodes that do not finish run their 1,000 steps, and at 10,000 the
-evaluations took a fifth of the study's time."""
+evaluations took a fifth of the study's time. The published metric over the last 1,000
+training episodes is kept too (``recent_episodes``; ``craft-single``: 100)."""
 CRAFT_MAPS = tuple(f"map={i}" for i in range(1, 11))
 """The published Craft runs' maps, as :attr:`LearningStudy.groups`."""
 CRAFT_VARIANTS = ("plain", "RS", "CRM", "RS+CRM", "HRM", "RS+HRM")
@@ -70,13 +75,14 @@ with CRM and with both; HRM plain and with RS."""
 
 WATER_PROTOCOL = TrainConfig(
     algo=WATER, num_seeds=20, total_steps=2_000_000, eval_interval=20_000, eval_episodes=1,
-    context_order="round_robin", abstract_state_kind="machine_state",
+    context_order="round_robin", abstract_state_kind="machine_state", recent_episodes=1000,
 )  # fmt: skip
 """The published Water protocol (``reference/craft-water-hrm-facts.md``): the reference's
 DQN (``dqn-water``), 2e6 steps, 20 runs, 2 on each of start states 1-10 (:data:`WATER_MAPS`);
 the RM state as the reference gives it, a one-hot over every (task, state) pair (AS,
 ``machine_state``). One greedy episode per evaluation (the world and its start are
-deterministic), every 20,000 steps."""
+deterministic), every 20,000 steps; the published metric over the last 1,000 training
+episodes (``water-single``: 100)."""
 WATER_MAPS = tuple(f"map={i}" for i in range(1, 11))
 """The published Water runs' start states, as :attr:`LearningStudy.groups`."""
 WATER_VARIANTS = ("AS", "AS+RS", "AS+CRM", "AS+RS+CRM", "HRM", "RS+HRM")
@@ -93,10 +99,12 @@ learning ten times faster, exploring over the first tenth of its budget, and CRM
 left at 32 rows (the published scaling, a batch of 2,464, trains 20 times slower here), with
 a buffer of 1,000,000 rows (13,000 steps of CRM's 77 rows, every step of the others)."""
 WATER_QUICK_HRM = dataclasses.replace(
-    hierarchical(WATER_QUICK_ALGO), controller_hidden=(64, 64), controller_dueling_hidden=(16,)
+    hierarchical(WATER_QUICK_ALGO), batch_size=8, controller_hidden=(64, 64),
+    controller_dueling_hidden=(16,),
 )  # fmt: skip
 """``--quick``'s deep HRM: options on ``WATER_QUICK_ALGO``'s settings (HRM's counterpart of
-it), the controller at a quarter of the published width (2 x 64, streams of 16; at the
+it) with batches of 8 rows (32 option experiences where a state has 4 edges, as DQN's 32),
+the controller at a quarter of the published width (2 x 64, streams of 16; at the
 published 2 x 256 it took two thirds of the run's time)."""
 
 
@@ -202,30 +210,54 @@ def _groups_note(study: LearningStudy) -> str:
 def summary_markdown(study: LearningStudy, rows: Sequence[Mapping[str, Any]],
                      seconds: float | None = None, exact: bool = True) -> str:  # fmt: skip
     """The study's table: steps to the median threshold, and the percentiles along the way;
-    ``exact``: scored by the optimal policy (else by the best episode seen)."""
+    ``exact``: scored by the optimal policy (else by the best episode seen). With the
+    published metric (``train_score`` rows), its table follows."""
     normaliser = ("the optimal policy's" if exact else "the best rewarded greedy episode's "
                   "of any variant and seed (no exact optimum)")  # fmt: skip
-    by: dict[str, dict[tuple[str, Any], Any]] = defaultdict(dict)
-    for row in rows:
-        by[row["variant"]][(row["statistic"], row["step"])] = row["value"]
-    steps = sorted({r["step"] for r in rows if r["metric"] == "score"})
-    marks = [s for s in steps if s in {steps[len(steps) // 4], steps[len(steps) // 2], steps[-1]}]
-    head = " | ".join(f"p25 / p50 / p75 at {s:,}" for s in marks)
     lines = [f"# {study.name}: learning curves", "",
              f"{study.train.num_seeds} seeds, {study.train.algo.name}, {study.num_contexts} "
              f"{study.setting} contexts ({study.context_space}{_groups_note(study)}), "
              f"{study.train.context_order} order; score: greedy average reward per step / "
              f"{normaliser}, mean over contexts; percentiles over seeds.", "",
-             f"| variant | first step with median >= {study.threshold} | {head} |",
+             *_curve_table(rows, "score", "steps_to_median", study.threshold)]  # fmt: skip
+    if any(row["metric"] == TRAIN_SCORE for row in rows):
+        best = "the optimal policy's" if exact else "the best training episode's of the study"
+        lines += ["", f"The published metric: each of a seed's last {study.train.recent_episodes:,} "
+                  f"training episodes' reward per step / {best}, averaged over the episodes; "
+                  "percentiles over seeds.", "",
+                  *_curve_table(rows, TRAIN_SCORE, f"{TRAIN_SCORE}_steps_to_median",
+                                study.threshold)]  # fmt: skip
+    if seconds is not None:
+        lines += ["", f"Wall time: {seconds / 60:.1f} min."]
+    return "\n".join(lines) + "\n"
+
+
+def _curve_table(rows: Sequence[Mapping[str, Any]], metric: str, reach: str,
+                 threshold: float) -> list[str]:  # fmt: skip
+    """A Markdown table of ``metric``'s percentiles at a quarter, half and all of the run,
+    with the first step where its median reaches ``threshold`` (the ``reach`` rows)."""
+    by: dict[str, dict[tuple[str, Any], Any]] = defaultdict(dict)
+    for row in rows:
+        if row["metric"] in (metric, reach):
+            by[row["variant"]][(row["statistic"], row["step"])] = row["value"]
+    steps = sorted({r["step"] for r in rows if r["metric"] == metric})
+    marks = [s for s in steps if s in {steps[len(steps) // 4], steps[len(steps) // 2], steps[-1]}]
+    head = " | ".join(f"p25 / p50 / p75 at {s:,}" for s in marks)
+    lines = [f"| variant | first step with median >= {threshold} | {head} |",
              "| --- | --- |" + " --- |" * len(marks)]  # fmt: skip
     for variant, values in by.items():
         first = values.get(("value", None))
         cells = [" / ".join(f"{values[(f'p{p}', s)]:.2f}" for p in PERCENTILES) for s in marks]
         lines.append(f"| {variant} | {'never' if first is None else f'{first:,}'} | "
                      + " | ".join(cells) + " |")  # fmt: skip
-    if seconds is not None:
-        lines += ["", f"Wall time: {seconds / 60:.1f} min."]
-    return "\n".join(lines) + "\n"
+    return lines
+
+
+EPISODES = "episodes.json"
+"""Each unit's blob of its last training episodes (``Results.episode_rows``)."""
+TRAIN_SCORE = "train_score"
+"""``metrics.csv``'s published metric: the last training episodes' normalised reward per
+step (:func:`rmgeco.experiments.learning_scores.training_curves`)."""
 
 
 def run_learning_study(
@@ -258,9 +290,10 @@ def run_learning_study(
         results = Runner(setup, arrays, eval_sets).run(config)
         rows = store_rows(unit, results, False)
         if study.groups:
-            for row in rows:
+            for row in (*rows, *results.episode_rows):
                 row["group"] = int(row["seed"]) // study.seeds_per_group
-        store.save_unit(unit.name, rows)
+        blob = json.dumps(results.episode_rows).encode()
+        store.save_unit(unit.name, rows, {EPISODES: blob} if config.recent_episodes else None)
         progress.done(unit.name, time.perf_counter() - started)
     store.write_evals()
     evals = store.read_evals()
@@ -268,6 +301,12 @@ def run_learning_study(
     rates = (np.stack(known) if len(known) == len(exact)
              else best_rates(evals, len(groups), study.num_contexts))  # fmt: skip
     rows = percentile_rows(score_curves(evals, rates), study.threshold)
+    if study.train.recent_episodes:
+        last = [{**row, "variant": unit.variant} for unit in units
+                for row in store.decode_blob(unit.name, EPISODES, json.loads)]  # fmt: skip
+        by_best = best_training_rates(last, len(groups), study.num_contexts)
+        curves = training_curves(last, rates if len(known) == len(exact) else by_best)
+        rows += percentile_rows(curves, study.threshold, TRAIN_SCORE)
     store.write_metrics(rows)
     text = summary_markdown(study, rows, time.perf_counter() - began,
                             exact=exact[0] is not None)  # fmt: skip

@@ -70,17 +70,65 @@ def score_curves(rows: Iterable[Mapping[str, Any]], rates: np.ndarray) -> dict[s
     return out
 
 
-def percentile_rows(curves: Mapping[str, Any], threshold: float) -> list[dict[str, Any]]:
-    """``metrics.csv`` rows: percentiles per step and the steps to the median threshold."""
+def best_training_rates(
+    rows: Iterable[Mapping[str, Any]], num_groups: int, num_contexts: int
+) -> np.ndarray:
+    """``[G, C]``: per group and context, the best reward per step of any training episode
+    of any variant and seed (``episodes.csv``'s ``best_rate``), the published Water
+    normaliser; ``inf`` where none was rewarded."""
+    best = np.full((num_groups, num_contexts), -np.inf)
+    for row in rows:
+        if row["best_rate"] is not None:
+            cell = int(row.get("group") or 0), int(row["context"])
+            best[cell] = max(best[cell], float(row["best_rate"]))
+    return np.where(best > 0, best, np.inf)
+
+
+def training_curves(rows: Iterable[Mapping[str, Any]], rates: np.ndarray) -> dict[str, Any]:
+    """The published metric, ``{variant: (steps [T], scores [S, T])}``: at each chunk end,
+    the mean over a seed's last training episodes (``episodes.csv``) of each one's reward per
+    step over its context's normaliser (``rates``, ``[C]`` or ``[G, C]``). Episodes are
+    averaged, not contexts, as published; a seed with no episode yet scores 0."""
+    rates = np.atleast_2d(rates)
+    Pairs = list[tuple[float, int]]  # (normalised mean rate, episodes) per context
+    cells: dict[str, dict[tuple[int, int], Pairs]] = defaultdict(lambda: defaultdict(list))
+    for row in rows:
+        cell = cells[row["variant"]][(int(row["seed"]), int(row["step"]))]
+        count = int(row["episodes"])
+        if count:
+            normaliser = rates[int(row.get("group") or 0), int(row["context"])]
+            cell.append((float(row["rate"]) / normaliser, count))
+    out = {}
+    for variant, table in cells.items():
+        seeds, steps = sorted({s for s, _ in table}), sorted({t for _, t in table})
+        scores = np.array([[_episode_mean(table[(s, t)]) for t in steps] for s in seeds])
+        out[variant] = (np.asarray(steps), scores)
+    return out
+
+
+def _episode_mean(pairs: list[tuple[float, int]]) -> float:
+    """The episode-weighted mean of (score, episodes) pairs (0 when there are none)."""
+    if not pairs:
+        return 0.0
+    scores, counts = np.asarray(pairs, np.float64).T
+    return float((scores * counts).sum() / counts.sum())
+
+
+def percentile_rows(
+    curves: Mapping[str, Any], threshold: float, metric: str = "score"
+) -> list[dict[str, Any]]:
+    """``metrics.csv`` rows: percentiles of ``metric`` per step and the steps to the median
+    threshold (``steps_to_median``, or ``train_score_steps_to_median`` for another metric)."""
     rows: list[dict[str, Any]] = []
+    reach = "steps_to_median" if metric == "score" else f"{metric}_steps_to_median"
     for variant, (steps, scores) in curves.items():
         bands = np.percentile(scores, PERCENTILES, axis=0)
         for step, values in zip(steps, bands.T, strict=True):
-            rows += [{"variant": variant, "metric": "score", "statistic": f"p{p}",
+            rows += [{"variant": variant, "metric": metric, "statistic": f"p{p}",
                       "value": float(v), "step": int(step)}
                      for p, v in zip(PERCENTILES, values, strict=True)]  # fmt: skip
         reached = np.flatnonzero(bands[1] >= threshold)
         first = int(steps[reached[0]]) if reached.size else None
-        rows.append({"variant": variant, "metric": "steps_to_median", "statistic": "value",
+        rows.append({"variant": variant, "metric": reach, "statistic": "value",
                      "value": first, "step": None})  # fmt: skip
     return rows

@@ -119,6 +119,32 @@ PRESETS: dict[str, Study] = {
         )
         for space, sizes in (("tasks", (1, 3)), ("objects", (1, 5, 10)))
     },
+    **{
+        f"craft-{space}": ExperimentConfig(
+            name=f"craft-{space}",
+            setting="craft",
+            context_space=space,
+            resolutions=("1",),
+            task_options=options,
+            variants=("AS+RS", "AS+RS+GECO"),
+            source_sizes=sizes,
+            target_steps=50_000,
+            train=TrainConfig(
+                algo=OFFICE,
+                num_seeds=15,
+                total_steps=100_000,
+                eval_interval=5_000,
+                eval_episodes=1,  # deterministic env and start, as Office
+                abstract_state_kind="rm_state",
+            ),
+        )
+        # tasks: t1-t10 on map 1, an unseen task as the target; maps: t1 (a short task) on
+        # the published maps, an unseen map as the target
+        for space, sizes, options in (
+            ("tasks", (1, 5, 9), ()),
+            ("maps", (1, 5, 10), ('task="t1"',)),
+        )
+    },
     "smoke": ExperimentConfig(
         name="smoke",
         setting="gn",
@@ -147,7 +173,7 @@ PRESETS: dict[str, Study] = {
         task_options=('tasks=["t10"]',),
         groups=CRAFT_MAPS,
         variants=CRAFT_VARIANTS,
-        train=CRAFT_PROTOCOL,
+        train=dataclasses.replace(CRAFT_PROTOCOL, recent_episodes=100),  # as published
     ),
     "water": LearningStudy(
         name="water",
@@ -166,16 +192,20 @@ PRESETS: dict[str, Study] = {
         task_options=('tasks=["t10"]',),
         groups=WATER_MAPS,
         variants=WATER_VARIANTS,
-        train=WATER_PROTOCOL,
+        train=dataclasses.replace(WATER_PROTOCOL, recent_episodes=100),  # as published
     ),
 }
 """The presets by name (see ``docs/experiments.md`` for what each reproduces)."""
 
-_WATER_QUICK = dataclasses.replace(WATER_PROTOCOL, algo=WATER_QUICK_ALGO, num_seeds=4,
-                                   total_steps=500_000, eval_interval=50_000)  # fmt: skip
+
+def _water_quick(train: TrainConfig) -> TrainConfig:
+    return dataclasses.replace(train, algo=WATER_QUICK_ALGO, num_seeds=4, total_steps=500_000,
+                               eval_interval=50_000)  # fmt: skip
+
+
 QUICK: dict[str, Study] = {
     name: dataclasses.replace(
-        study, groups=WATER_MAPS[:2], train=_WATER_QUICK, hrm_algo=WATER_QUICK_HRM
+        study, groups=WATER_MAPS[:2], train=_water_quick(study.train), hrm_algo=WATER_QUICK_HRM
     )
     for name, study in PRESETS.items()
     if isinstance(study, LearningStudy) and study.setting == "water"
@@ -206,6 +236,10 @@ ABOUT: dict[str, tuple[str, str]] = {
     "office-objects": ("Office: t3 with its objects' cells drawn per context, DQN",
                        "not timed in full; 21 min with 5 seeds"),
     "smoke": ("seconds per run, for the tests: 2 seeds, 1,000 steps", "2.4 min, compiling"),
+    "craft-tasks": ("Craft: an unseen task of t1-t10 on map 1 as the target, DQN, GECO",
+                    "not timed in full yet"),
+    "craft-maps": ("Craft: t1 on an unseen published map as the target, DQN, GECO",
+                   "not timed in full yet"),
     "office-crm": ("the reward-machine literature's Office protocol: Q-learning plain / RS / CRM "
                    "/ CRM+RS, 60 seeds, no transfer", "0.5 min"),
     "craft": ("the reward-machine literature's Craft protocol: t1-t10 in turn, 6 runs on each "

@@ -70,13 +70,19 @@ class Results:
     """steps_per_second (aggregate env steps, learning included), trained_steps (the env
     steps of all seeds trained by this call: 0 for a resumed run that was done),
     compile_seconds, ..."""
+    episode_rows: list[dict[str, Any]] = field(default_factory=list)
+    """With ``recent_episodes``: one row per (chunk end step, seed, context) of the seed's
+    last training episodes (:func:`rmgeco.training.recent.recent_table`); else empty."""
 
     def save(self, folder: str | Path) -> None:
-        """``eval.csv``, ``train.csv`` and ``summary.json`` in ``folder``, written atomically."""
+        """``eval.csv``, ``train.csv`` (and ``episodes.csv`` with ``recent_episodes``) and
+        ``summary.json`` in ``folder``, written atomically."""
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
         write_text_atomic(folder / "eval.csv", _csv(self.eval_rows))
         write_text_atomic(folder / "train.csv", _csv(self.train_rows))
+        if self.episode_rows:
+            write_text_atomic(folder / "episodes.csv", _csv(self.episode_rows))
         summary = {
             "config": self.config.to_dict(),
             "timings": self.timings,
@@ -133,6 +139,7 @@ def real_seeds(results: Results) -> Results:
         results,
         eval_rows=[row for row in results.eval_rows if row["seed"] < n],
         train_rows=[row for row in results.train_rows if row["seed"] < n],
+        episode_rows=[row for row in results.episode_rows if row["seed"] < n],
         best_params=jax.tree.map(lambda leaf: leaf[:n], results.best_params),
         early=early,
     )

@@ -31,6 +31,7 @@ from rmgeco.algorithms.inputs import Params
 from rmgeco.core.contexts import ContextSet
 from rmgeco.training import checkpoint
 from rmgeco.training.evaluate import EvalResult, Evaluator, eval_table
+from rmgeco.training.recent import recent_table
 from rmgeco.training.results import EarlyStopping, Results, real_seeds, train_table
 from rmgeco.training.setup import ContextArrays, Setup, make_setup
 from rmgeco.training.start import StartFrom
@@ -72,6 +73,7 @@ class _Run:
     early: EarlyStopping
     eval_rows: list[dict[str, Any]]
     train_rows: list[dict[str, Any]]
+    episode_rows: list[dict[str, Any]]
 
     def saved(self) -> dict[str, Any]:
         early = {k: getattr(self.early, k) for k in ("best_return", "best_step", "since_best",
@@ -81,14 +83,15 @@ class _Run:
 
 def _save(folder: Path, run: _Run) -> None:
     checkpoint.save_run(folder, run.saved(), {"eval_rows": run.eval_rows,
-                                               "train_rows": run.train_rows})  # fmt: skip
+                                               "train_rows": run.train_rows,
+                                               "episode_rows": run.episode_rows})  # fmt: skip
 
 
 def _resume(folder: Path, fresh: _Run) -> _Run:
     saved, history = checkpoint.restore_run(folder, fresh.saved())
     early = EarlyStopping(**{k: np.asarray(v) for k, v in saved["early"].items()})
     return _Run(saved["train"], saved["best"], early, history["eval_rows"],
-                history["train_rows"])  # fmt: skip
+                history["train_rows"], history.get("episode_rows", []))  # fmt: skip
 
 
 def _progress(config: TrainConfig) -> Progress:
@@ -135,7 +138,7 @@ class Runner:
         if start is not None:
             state = start.apply(state, self.trainer)
         best = jax.tree.map(jnp.copy, self.setup.algorithm.params(state.agent))
-        run = _Run(state, best, EarlyStopping.start(len(keys)), [], [])
+        run = _Run(state, best, EarlyStopping.start(len(keys)), [], [], [])
         folder = Path(config.checkpoint_dir) if config.checkpoint_dir else None
         if folder is not None and config.resume and (folder / checkpoint.CHECKPOINT).exists():
             run = _resume(folder, run)
@@ -147,7 +150,7 @@ class Runner:
         timings["compile_seconds"] = _compile_seconds[0] - start_compile
         timings["devices"] = float(self.trainer.devices if self.trainer.sharded else 1)
         return real_seeds(Results(config, run.eval_rows, run.train_rows, run.state, run.best,
-                                   run.early, timings))  # fmt: skip
+                                   run.early, timings, run.episode_rows))  # fmt: skip
 
     def _check(self, config: TrainConfig) -> TrainConfig:
         program = dataclasses.replace(
@@ -205,6 +208,8 @@ class _Loop:
         epsilon = float(self.runner.setup.algorithm.epsilon(step))
         self.rate = config.eval_interval * config.num_seeds / seconds
         run.train_rows += train_table(step, stats, epsilon, round(self.rate, 1))
+        if run.state.recent is not None:
+            run.episode_rows += recent_table(step, run.state.recent)
         return step
 
     def train(self, folder: Path | None) -> None:

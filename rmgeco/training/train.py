@@ -45,6 +45,7 @@ from rmgeco.training.episodes import (
     take,
     task_reward_of,
 )
+from rmgeco.training.recent import RecentEpisodes
 from rmgeco.training.seeds import pad_seeds, run_seeds, seed_keys, seed_parallel
 from rmgeco.training.setup import ContextArrays, Setup, agent_inputs, encode_bank, same_shapes
 from rmgeco.training.train_config import TrainConfig
@@ -72,6 +73,7 @@ class TrainState(struct.PyTreeNode):
     target_embeddings: jax.Array | None  # float32[C, N, D]: of the algorithm's target_params
     key: jax.Array
     step: jax.Array  # int32[]: env steps taken per seed, all its envs (shared, unbatched)
+    recent: RecentEpisodes | None = None  # the last training episodes (recent_episodes > 0)
 
 
 class ChunkStats(struct.PyTreeNode):
@@ -178,6 +180,9 @@ def env_step(setup: Setup, contexts: ContextArrays, state: TrainState, stats: Ch
     done = transition.terminated | transition.truncated
     length = state.episode_length + 1
     stats = stats.count_episode(done, success, episode_return, length)
+    if state.recent is not None:
+        rate = episode_return / length.astype(jnp.float32)
+        state = state.replace(recent=state.recent.record(done, state.context, rate))
     state = state.replace(
         agent=algorithm.observe(agent, experience), env_state=env_state,
         obs=transition.next_obs, rm_state=u_next, label=label, key=key,
@@ -270,6 +275,8 @@ def init_state(
         episode_return=zeros.astype(jnp.float32), episode_length=zeros.astype(jnp.int32),
         embeddings=embeddings, key=key, step=jnp.int32(0),
         target_embeddings=None if setup.algorithm.target_params(agent) is None else embeddings,
+        recent=RecentEpisodes.empty(setup.config.recent_episodes, contexts.num_contexts)
+        if setup.config.recent_episodes else None,
     )  # fmt: skip
 
 

@@ -107,6 +107,11 @@ class TrainConfig:
     after every chunk throughout. The final step is always evaluated."""
     eval_episodes: int = 10
     """Greedy evaluation episodes per context and context set."""
+    recent_episodes: int = 0
+    """Keep each seed's last this many training episodes (context, reward per step) and
+    every context's best one, read at every chunk end (``Results.episode_rows``): the
+    reward-machine literature's published metric averages the last 1,000 (multi-task) or
+    100 (single task). 0: none kept."""
     num_seeds: int = 1
     """Independent runs trained together (vmap; split over host devices when they divide)."""
     seed: int = 0
@@ -128,7 +133,8 @@ class TrainConfig:
         check_fields(
             self, "train", counts=("total_steps", "eval_interval", "eval_episodes", "num_seeds",
                                    "gnn_depth", "gnn_hidden", "gnn_heads"),
-            nonnegative_counts=("early_stopping_min_steps", "dense_eval_steps"),
+            nonnegative_counts=("early_stopping_min_steps", "dense_eval_steps",
+                                "recent_episodes"),
             fractions=("shaping_gamma",), finite=("rm_reward_scale",),
         )  # fmt: skip
         self._check_modifications()  # what was asked for first, before the defaults' sizes
@@ -191,6 +197,8 @@ class TrainConfig:
         """JSON-able, with the algorithm's name beside its fields (``algo.name``)."""
         data = dataclasses.asdict(self)
         data["algo"] = {"name": self.algo.name, **data["algo"]}
+        if not self.recent_episodes:  # added 2026-12-24: older folders' configs still match
+            del data["recent_episodes"]
         return data
 
     @classmethod
