@@ -247,8 +247,8 @@ ABOUT: dict[str, tuple[str, str]] = {
     "craft-single": ("the Craft protocol's single task: t10 alone, 6 runs on each of maps "
                      "1-10", "not timed in full yet"),
     "water": ("the reward-machine literature's Water protocol: t1-t10 in turn, 2 runs on each "
-              "of start states 1-10, the reference's DQN plain / RS / CRM / RS+CRM",
-              "GPU-sized, not run in full; --quick 28.6 min (2026-12-24)"),
+              "of start states 1-10, the reference's DQN plain / RS / CRM / RS+CRM, deep HRM "
+              "/ RS+HRM", "GPU-sized, not run in full; --quick 31.9 min (2026-12-24)"),
     "water-single": ("the Water protocol's single task: t10 alone, 2 runs on each of start "
                      "states 1-10", "GPU-sized; not run in full"),
 }  # fmt: skip
