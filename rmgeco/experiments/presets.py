@@ -63,6 +63,31 @@ def _train(config: ExperimentConfig, **fields: Any) -> TrainConfig:
     return dataclasses.replace(config.train, **fields)
 
 
+def _grid_transfer(
+    setting: str, space: str, sizes: tuple[int, ...], options: tuple[str, ...] = ()
+) -> ExperimentConfig:
+    """A transfer study on one of the reward-machine literature's grid worlds (Office,
+    Craft): DQN at gamma 0.9, AS (the RM state's one-hot) + RS with and without GECO."""
+    return ExperimentConfig(
+        name=f"{setting}-{space}",
+        setting=setting,
+        context_space=space,
+        resolutions=("1",),
+        task_options=options,
+        variants=("AS+RS", "AS+RS+GECO"),
+        source_sizes=sizes,
+        target_steps=50_000,
+        train=TrainConfig(
+            algo=OFFICE,
+            num_seeds=15,
+            total_steps=100_000,
+            eval_interval=5_000,
+            eval_episodes=1,  # deterministic env and start: every greedy episode is the same
+            abstract_state_kind="rm_state",  # the labels do not tell the RM state here
+        ),
+    )
+
+
 PRESETS: dict[str, Study] = {
     "fig3": _FIG3,
     "fig5": dataclasses.replace(_FIG3, name="fig5", source_sizes=(2, 3, 20)),
@@ -100,51 +125,13 @@ PRESETS: dict[str, Study] = {
         for setting in ("ap", "pd", "pdfc")
     },
     **{
-        f"office-{space}": ExperimentConfig(
-            name=f"office-{space}",
-            setting="office",
-            context_space=space,
-            resolutions=("1",),
-            variants=("AS+RS", "AS+RS+GECO"),
-            source_sizes=sizes,
-            target_steps=50_000,
-            train=TrainConfig(
-                algo=OFFICE,
-                num_seeds=15,
-                total_steps=100_000,
-                eval_interval=5_000,
-                eval_episodes=1,  # deterministic env and start: every greedy episode is the same
-                abstract_state_kind="rm_state",  # the labels do not tell the RM state here
-            ),
-        )
+        f"office-{space}": _grid_transfer("office", space, sizes)
         for space, sizes in (("tasks", (1, 3)), ("objects", (1, 5, 10)))
     },
-    **{
-        f"craft-{space}": ExperimentConfig(
-            name=f"craft-{space}",
-            setting="craft",
-            context_space=space,
-            resolutions=("1",),
-            task_options=options,
-            variants=("AS+RS", "AS+RS+GECO"),
-            source_sizes=sizes,
-            target_steps=50_000,
-            train=TrainConfig(
-                algo=OFFICE,
-                num_seeds=15,
-                total_steps=100_000,
-                eval_interval=5_000,
-                eval_episodes=1,  # deterministic env and start, as Office
-                abstract_state_kind="rm_state",
-            ),
-        )
-        # tasks: t1-t10 on map 1, an unseen task as the target; maps: t1 (a short task) on
-        # the published maps, an unseen map as the target
-        for space, sizes, options in (
-            ("tasks", (1, 5, 9), ()),
-            ("maps", (1, 5, 10), ('task="t1"',)),
-        )
-    },
+    # tasks: t1-t10 on map 1, an unseen task as the target; maps: t1 (a short task) on the
+    # published maps, an unseen map as the target
+    "craft-tasks": _grid_transfer("craft", "tasks", (1, 5, 9)),
+    "craft-maps": _grid_transfer("craft", "maps", (1, 5, 10), ('task="t1"',)),
     "smoke": ExperimentConfig(
         name="smoke",
         setting="gn",
