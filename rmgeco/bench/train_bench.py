@@ -224,6 +224,11 @@ def run_train_bench(config: TrainBenchConfig) -> dict[str, Any]:
     }
 
 
+def _ratio(value: float) -> str:
+    """One decimal from 1 up, two significant digits below (Water's 0.082 of GN's speed)."""
+    return f"{value:.1f}" if value >= 1 else f"{value:.2g}"
+
+
 def format_table(result: dict[str, Any]) -> str:
     """The result as a Markdown table (what ``rmgeco bench train`` prints and records): each
     algorithm's variants, then the SB3 baseline, the matmul peak, and what the ratios compare."""
@@ -244,7 +249,7 @@ def format_table(result: dict[str, Any]) -> str:
              for name in WATER_VARIANTS if name in result.get("water", {})]  # fmt: skip
     for name, row in rows:
         ratio = f"{row['ratio_to_sb3']:,.0f}" if "ratio_to_sb3" in row else "-"
-        to_dqn = f"{row['ratio_to_dqn']:.1f}" if "ratio_to_dqn" in row else "-"
+        to_dqn = _ratio(row["ratio_to_dqn"]) if "ratio_to_dqn" in row else "-"
         roof = ["-", "-", "-"]
         if "roof_steps_per_s" in row:
             roof = [f"{row['flops_per_step'] / 1e6:.2f}", significant(row["gflops_per_s"]),

@@ -230,7 +230,8 @@ ABOUT: dict[str, tuple[str, str]] = {
     "office-crm": ("the reward-machine literature's Office protocol: Q-learning plain / RS / CRM "
                    "/ CRM+RS, 60 seeds, no transfer", "0.5 min"),
     "craft": ("the reward-machine literature's Craft protocol: t1-t10 in turn, 6 runs on each "
-              "of maps 1-10, Q-learning plain / RS / CRM / RS+CRM, HRM / RS+HRM", "35 min (2026-12-24)"),
+              "of maps 1-10, Q-learning plain / RS / CRM / RS+CRM, HRM / RS+HRM",
+              "23 min (2026-12-24; 35 min earlier that day)"),
     "craft-single": ("the Craft protocol's single task: t10 alone, 6 runs on each of maps "
                      "1-10", "not timed in full yet"),
     "water": ("the reward-machine literature's Water protocol: t1-t10 in turn, 2 runs on each "
