@@ -108,7 +108,7 @@ def _bench(args: list[str]) -> int:
             TrainBenchConfig, args=rest, prog="rmgeco bench train",
             description="Training throughput of plain, AS+RS and AS+RS+GECO with DQN (paper "
             "hyperparameters) and PQN (its defaults), GN 4x4, 10 obstacles contexts, 15 seeds, "
-            "and the SB3 baseline; --json prints one JSON object, --record PAGE also writes "
+            "Water's deep training (water --quick's networks) and the SB3 baseline; --json prints one JSON object, --record PAGE also writes "
             "the table as the page's train section (docs/benchmarks.md).",
         )  # fmt: skip
         result, name = run_train_bench(train_config), "train"
