@@ -64,10 +64,11 @@ def test_scores_percentiles_and_the_first_step_of_the_median() -> None:
     first = [r for r in table if r["metric"] == "steps_to_median"]
     assert first == [{"variant": "CRM", "metric": "steps_to_median", "statistic": "value",
                       "value": 100, "step": None}]  # fmt: skip
-    never = percentile_rows({"QL": (steps, scores * 0.5)}, threshold=0.9)
+    never = percentile_rows({"plain": (steps, scores * 0.5)}, threshold=0.9)
     assert [r["value"] for r in never if r["metric"] == "steps_to_median"] == [None]
-    text = summary_markdown(LearningStudy(), never + table)
-    assert "| QL | never |" in text and "| CRM | 100 |" in text
+    text = summary_markdown(LearningStudy(), table + never)
+    assert "| plain | never |" in text and "| CRM | 100 |" in text
+    assert text.index("| plain |") < text.index("| CRM |")  # the study's order, not the rows'
 
 
 def test_the_office_crm_preset_is_the_published_protocol() -> None:

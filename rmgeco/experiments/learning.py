@@ -219,23 +219,24 @@ def summary_markdown(study: LearningStudy, rows: Sequence[Mapping[str, Any]],
              f"{study.setting} contexts ({study.context_space}{_groups_note(study)}), "
              f"{study.train.context_order} order; score: greedy average reward per step / "
              f"{normaliser}, mean over contexts; percentiles over seeds.", "",
-             *_curve_table(rows, "score", "steps_to_median", study.threshold)]  # fmt: skip
+             *_curve_table(rows, "score", "steps_to_median", study)]  # fmt: skip
     if any(row["metric"] == TRAIN_SCORE for row in rows):
         best = "the optimal policy's" if exact else "the best training episode's of the study"
         lines += ["", f"The published metric: each of a seed's last {study.train.recent_episodes:,} "
                   f"training episodes' reward per step / {best}, averaged over the episodes; "
                   "percentiles over seeds.", "",
                   *_curve_table(rows, TRAIN_SCORE, f"{TRAIN_SCORE}_steps_to_median",
-                                study.threshold)]  # fmt: skip
+                                study)]  # fmt: skip
     if seconds is not None:
         lines += ["", f"Wall time: {seconds / 60:.1f} min."]
     return "\n".join(lines) + "\n"
 
 
 def _curve_table(rows: Sequence[Mapping[str, Any]], metric: str, reach: str,
-                 threshold: float) -> list[str]:  # fmt: skip
+                 study: LearningStudy) -> list[str]:  # fmt: skip
     """A Markdown table of ``metric``'s percentiles at a quarter, half and all of the run,
-    with the first step where its median reaches ``threshold`` (the ``reach`` rows)."""
+    with the first step where its median reaches the study's threshold (the ``reach``
+    rows); one row per variant, in the study's order."""
     by: dict[str, dict[tuple[str, Any], Any]] = defaultdict(dict)
     for row in rows:
         if row["metric"] in (metric, reach):
@@ -243,9 +244,10 @@ def _curve_table(rows: Sequence[Mapping[str, Any]], metric: str, reach: str,
     steps = sorted({r["step"] for r in rows if r["metric"] == metric})
     marks = [s for s in steps if s in {steps[len(steps) // 4], steps[len(steps) // 2], steps[-1]}]
     head = " | ".join(f"p25 / p50 / p75 at {s:,}" for s in marks)
-    lines = [f"| variant | first step with median >= {threshold} | {head} |",
+    lines = [f"| variant | first step with median >= {study.threshold} | {head} |",
              "| --- | --- |" + " --- |" * len(marks)]  # fmt: skip
-    for variant, values in by.items():
+    order = {variant: i for i, variant in enumerate(study.variants)}  # others after, as met
+    for variant, values in sorted(by.items(), key=lambda item: order.get(item[0], len(order))):
         first = values.get(("value", None))
         cells = [" / ".join(f"{values[(f'p{p}', s)]:.2f}" for p in PERCENTILES) for s in marks]
         lines.append(f"| {variant} | {'never' if first is None else f'{first:,}'} | "

@@ -233,7 +233,7 @@ ABOUT: dict[str, tuple[str, str]] = {
               "of maps 1-10, Q-learning plain / RS / CRM / RS+CRM, HRM / RS+HRM",
               "23 min (2026-12-24; 35 min earlier that day)"),
     "craft-single": ("the Craft protocol's single task: t10 alone, 6 runs on each of maps "
-                     "1-10", "not timed in full yet"),
+                     "1-10", "7.7 min (2026-12-24)"),
     "water": ("the reward-machine literature's Water protocol: t1-t10 in turn, 2 runs on each "
               "of start states 1-10, the reference's DQN plain / RS / CRM / RS+CRM, deep HRM "
               "/ RS+HRM", "GPU-sized, not run in full; --quick 31.9 min (2026-12-24)"),
