@@ -238,7 +238,7 @@ ABOUT: dict[str, tuple[str, str]] = {
               "of start states 1-10, the reference's DQN plain / RS / CRM / RS+CRM, deep HRM "
               "/ RS+HRM", "GPU-sized, not run in full; --quick 31.9 min (2026-12-24)"),
     "water-single": ("the Water protocol's single task: t10 alone, 2 runs on each of start "
-                     "states 1-10", "GPU-sized; not run in full"),
+                     "states 1-10", "GPU-sized, not run in full; --quick 19.6 min (2026-12-24)"),
 }  # fmt: skip
 """Per preset, what it runs and its wall time in full on the project's 2-core CPU
 (measured 2026-12-17 or before, a cold compile cache; ``docs/experiments.md``, where the
