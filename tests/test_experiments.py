@@ -285,3 +285,20 @@ def test_the_manifest_records_the_algorithm_and_its_config() -> None:
     data = dataclasses.replace(SMOKE, train=train).to_dict()
     assert data["train"]["algo"]["name"] == "pqn" and data["train"]["algo"]["lambda_"] == 0.3
     assert "seeds" not in data and data["train"]["num_seeds"] == 1
+
+
+def test_the_craft_transfer_presets_read_the_cell_as_one_hots() -> None:
+    from rmgeco.core.context_sets import make_set
+    from rmgeco.nn.networks import OneHotEncoder
+    from rmgeco.training.setup import make_setup
+
+    for name in ("craft-tasks", "craft-maps"):
+        config = get_preset(name)
+        assert isinstance(config, ExperimentConfig) and config.train.algo.encoder == "onehot"
+    assert get_preset("office-tasks").train.algo.encoder == "mlp"  # its measured results stand
+    config = get_preset("craft-maps")
+    train = config.train_config("AS+RS", "source")
+    contexts = make_set("tasks", "craft", 1, 0, {}, {}, [{"task": "t1"}], [])
+    setup, _, _ = make_setup(train, contexts, ("source",))
+    encoder = setup.network.encoder
+    assert isinstance(encoder, OneHotEncoder) and encoder.sizes == (41, 41)  # rows, columns

@@ -61,7 +61,10 @@ def refused(capsys: pytest.CaptureFixture[str], args: list[str]) -> str:
         (["--algo", "qlearning", "--setting", "office", "--context-space", "tasks",
           "--mods", "GECO"], "GECO needs a network"),
         (["--setting", "office", "--num-source", "1", "--algo.encoder", "cnn"], "--algo.encoder cnn reads a uint8 "
-         "image [H, W, C], and this task's observation is int32[2]; encoders that read it: mlp"),
+         "image [H, W, C], and this task's observation is int32[2]; encoders that read it: mlp, "
+         "onehot"),
+        (["--algo.encoder", "onehot"], "encoder 'onehot' reads discrete observations, and this "
+         "task's environment declares none (no `observation_sizes`)"),
         (["--algo", "pqn", "--task-option", "observation_type=image"], "pqn's encoder (an MLP: "
          "mlp) reads a vector [D], and this task's observation is uint8[32, 32, 3]"),
     ],
@@ -189,7 +192,7 @@ def test_a_study_whose_encoder_does_not_fit_writes_nothing(
                            "--algo.encoder", "mixed", "--out", str(out)])  # fmt: skip
     assert err == ("rmgeco transfer: error: --algo.encoder mixed reads {'symbolic': a vector "
                    "[D], 'image': a uint8 image [H, W, C]}, and this task's observation is "
-                   "int32[2]; encoders that read it: mlp")  # fmt: skip
+                   "int32[2]; encoders that read it: mlp, onehot")  # fmt: skip
     assert not out.exists()  # refused before the manifest, not in the first unit
 
 

@@ -162,7 +162,8 @@ def test_help_lists_what_is_registered(registered, command, capsys) -> None:
     assert "taxi (" in text and "office (" in text
     if command[0] in ("train", "transfer", "reproduce"):
         assert (
-            "small-dqn: a user's DQN" in text and "dqn, dqn-paper, dqn-office, dqn-water:" in text
+            "small-dqn: a user's DQN" in text
+            and "dqn, dqn-paper, dqn-office, dqn-grid, dqn-water:" in text
         )
 
 

@@ -17,7 +17,7 @@ from typing import Any, cast
 from rmgeco.algorithms.protocol import Algorithm, AlgorithmSpec
 
 ALGORITHMS: dict[str, str] = {
-    "dqn": "rmgeco.algorithms.dqn",  # DQN; presets dqn-paper, dqn-office, dqn-water
+    "dqn": "rmgeco.algorithms.dqn",  # DQN; presets dqn-paper, dqn-office, dqn-grid, dqn-water
     "qlearning": "rmgeco.algorithms.qlearning",  # tabular Q-learning
     "pqn": "rmgeco.algorithms.pqn",  # PQN
     "hrm": "rmgeco.algorithms.hrm",  # tabular HRM: options over the RM's edges

@@ -78,7 +78,7 @@ from rmgeco.algorithms.replay_buffer import Transition
 from rmgeco.field_checks import check_decay, check_fields
 from rmgeco.nn.networks import PerStateQNetwork, QNetwork, check_encoder_fits, make_encoder
 
-EncoderKind = Literal["mlp", "cnn", "mixed"]
+EncoderKind = Literal["mlp", "onehot", "cnn", "mixed"]
 LossKind = Literal["huber", "l2"]
 
 
@@ -133,7 +133,8 @@ class DQNConfig:
     q_hidden: tuple[int, ...] = (64, 64)
     """Hidden layer widths of the Q head."""
     encoder: EncoderKind = "mlp"
-    """Observation encoder: 'mlp' (symbolic), 'cnn' (uint8 images) or 'mixed' (both)."""
+    """Observation encoder: 'mlp' (symbolic), 'onehot' (discrete entries as one-hots, then
+    the MLP: grid cells), 'cnn' (uint8 images) or 'mixed' (both)."""
 
     def __post_init__(self) -> None:
         check_fields(
@@ -168,6 +169,10 @@ PAPER = dataclasses.replace(
 )
 OFFICE = dataclasses.replace(DEFAULT, gamma=0.9)
 """``DEFAULT`` with the Office protocol's discount, 0.9 (``reference/office-world-facts.md``)."""
+GRID = dataclasses.replace(OFFICE, encoder="onehot")
+"""``OFFICE`` reading a grid cell (row, col) as the one-hots of its row and its column (the
+'onehot' encoder): on Craft's 41 x 41 maps the raw pair left DQN at 0 in 100,000 steps, the
+one-hots learnt t1 on one map (``docs/craft.md``)."""
 WATER = DQNConfig(
     learning_rate=1e-5, batch_size=32, gamma=0.9, epsilon_start=1.0, epsilon_end=0.01,
     epsilon_decay_steps=200_000, target_update_interval=100, train_interval=1,
@@ -197,9 +202,14 @@ class DQNState(struct.PyTreeNode):
 InputsFn = Callable[[Any, Transition], tuple[Inputs, Inputs]]
 
 
-def make_network(config: DQNConfig, num_actions: int, encoder: nn.Module | None = None) -> QNetwork:
-    """The Q-network ``config`` describes; pass ``encoder`` to plug in your own extractor."""
-    encoder = encoder if encoder is not None else make_encoder(config.encoder, config.obs_hidden)
+def make_network(
+    config: DQNConfig, num_actions: int, encoder: nn.Module | None = None,
+    observation_sizes: tuple[int, ...] | None = None,
+) -> QNetwork:  # fmt: skip
+    """The Q-network ``config`` describes; pass ``encoder`` to plug in your own extractor
+    (``observation_sizes``: the env's, for the 'onehot' encoder)."""
+    if encoder is None:
+        encoder = make_encoder(config.encoder, config.obs_hidden, observation_sizes)
     return QNetwork(num_actions, encoder, hidden=config.q_hidden, dueling=config.dueling,
                     stream_hidden=config.dueling_hidden)  # fmt: skip
 
@@ -363,7 +373,8 @@ class DQN:
             check_encoder_fits(encoder, spec.observation, f"--algo.encoder {encoder}")
         if spec.num_state_networks is not None:  # QRM
             return make_state_networks(self.config, spec.num_actions, spec.num_state_networks)
-        return make_network(self.config, spec.num_actions)
+        return make_network(self.config, spec.num_actions,
+                            observation_sizes=spec.observation_sizes)  # fmt: skip
 
     def init(
         self, key: jax.Array, network: nn.Module, inputs: Inputs, example: Transition,
@@ -452,6 +463,7 @@ ALGORITHM = AlgorithmSpec(
     name="dqn", summary="DQN (SB3's schedule; double DQN and a dueling head optional)",
     config=DQNConfig, build=build,
     supports=Supports(geco=True, counterfactual=True, state_networks=True),
-    presets={"dqn": DEFAULT, "dqn-paper": PAPER, "dqn-office": OFFICE, "dqn-water": WATER},
+    presets={"dqn": DEFAULT, "dqn-paper": PAPER, "dqn-office": OFFICE, "dqn-grid": GRID,
+             "dqn-water": WATER},
 )  # fmt: skip
 """DQN's registration (:data:`rmgeco.algorithms.ALGORITHMS`)."""

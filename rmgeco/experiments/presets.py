@@ -17,7 +17,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
-from rmgeco.algorithms.dqn import OFFICE
+from rmgeco.algorithms.dqn import GRID, OFFICE, DQNConfig
 from rmgeco.experiments.learning import (
     CRAFT_MAPS,
     CRAFT_PROTOCOL,
@@ -64,10 +64,12 @@ def _train(config: ExperimentConfig, **fields: Any) -> TrainConfig:
 
 
 def _grid_transfer(
-    setting: str, space: str, sizes: tuple[int, ...], options: tuple[str, ...] = ()
-) -> ExperimentConfig:
+    setting: str, space: str, sizes: tuple[int, ...], options: tuple[str, ...] = (),
+    algo: DQNConfig = OFFICE,
+) -> ExperimentConfig:  # fmt: skip
     """A transfer study on one of the reward-machine literature's grid worlds (Office,
-    Craft): DQN at gamma 0.9, AS (the RM state's one-hot) + RS with and without GECO."""
+    Craft): DQN at gamma 0.9 (``algo``), AS (the RM state's one-hot) + RS with and without
+    GECO."""
     return ExperimentConfig(
         name=f"{setting}-{space}",
         setting=setting,
@@ -78,7 +80,7 @@ def _grid_transfer(
         source_sizes=sizes,
         target_steps=50_000,
         train=TrainConfig(
-            algo=OFFICE,
+            algo=algo,
             num_seeds=15,
             total_steps=100_000,
             eval_interval=5_000,
@@ -130,8 +132,8 @@ PRESETS: dict[str, Study] = {
     },
     # tasks: t1-t10 on map 1, an unseen task as the target; maps: t1 (a short task) on the
     # published maps, an unseen map as the target
-    "craft-tasks": _grid_transfer("craft", "tasks", (1, 5, 9)),
-    "craft-maps": _grid_transfer("craft", "maps", (1, 5, 10), ('task="t1"',)),
+    "craft-tasks": _grid_transfer("craft", "tasks", (1, 5, 9), algo=GRID),
+    "craft-maps": _grid_transfer("craft", "maps", (1, 5, 10), ('task="t1"',), algo=GRID),
     "smoke": ExperimentConfig(
         name="smoke",
         setting="gn",
@@ -224,9 +226,9 @@ ABOUT: dict[str, tuple[str, str]] = {
                        "not timed in full; 21 min with 5 seeds"),
     "smoke": ("seconds per run, for the tests: 2 seeds, 1,000 steps", "2.4 min, compiling"),
     "craft-tasks": ("Craft: an unseen task of t1-t10 on map 1 as the target, DQN, GECO",
-                    "not timed in full yet"),
+                    "4.9 min (2026-12-24)"),
     "craft-maps": ("Craft: t1 on an unseen published map as the target, DQN, GECO",
-                   "not timed in full yet"),
+                   "4.0 min (2026-12-24)"),
     "office-crm": ("the reward-machine literature's Office protocol: Q-learning plain / RS / CRM "
                    "/ CRM+RS, 60 seeds, no transfer", "0.5 min"),
     "craft": ("the reward-machine literature's Craft protocol: t1-t10 in turn, 6 runs on each "

@@ -49,6 +49,22 @@ class MLPEncoder(nn.Module):
         return x
 
 
+class OneHotEncoder(nn.Module):
+    """Discrete observations ``int[..., D]`` (entry i in ``[0, sizes[i])``) -> each entry's
+    one-hot, joined, through an MLP ``[..., hidden[-1]]``: a grid cell (row, col) as one-hots
+    of its row and its column, so that the network need not learn a table from the cell's
+    two numbers (Craft's 41 x 41 cells read as raw integers left DQN at 0 in 100,000 steps)."""
+
+    sizes: Sequence[int]
+    hidden: Sequence[int] = (32, 32, 32)
+
+    @nn.compact
+    def __call__(self, obs: jax.Array) -> jax.Array:
+        parts = [jax.nn.one_hot(obs[..., i], size, dtype=jnp.float32)
+                 for i, size in enumerate(self.sizes)]  # fmt: skip
+        return MLPEncoder(hidden=self.hidden)(jnp.concatenate(parts, axis=-1))
+
+
 class CNNEncoder(nn.Module):
     """uint8 images ``[..., H, W, C]`` -> features ``[..., features]`` (pixels scaled to [0, 1])."""
 
@@ -78,14 +94,23 @@ class MixedEncoder(nn.Module):
         return jnp.concatenate([self.symbolic(obs["symbolic"]), self.image(obs["image"])], -1)
 
 
-def make_encoder(kind: str, hidden: Sequence[int] = (32, 32, 32)) -> nn.Module:
-    """The encoder named ``kind`` ('mlp', 'cnn' or 'mixed'); ``hidden`` sizes the MLP (for
-    'mlp', ``()`` passes the observation on as it is, as float32)."""
+def make_encoder(
+    kind: str, hidden: Sequence[int] = (32, 32, 32), sizes: Sequence[int] | None = None
+) -> nn.Module:
+    """The encoder named ``kind`` ('mlp', 'onehot', 'cnn' or 'mixed'); ``hidden`` sizes the
+    MLP (for 'mlp', ``()`` passes the observation on as it is, as float32); ``sizes``: the
+    values each observation entry takes (``env.observation_sizes``), which 'onehot' needs."""
     if kind == "mlp":
         return MLPEncoder(hidden=tuple(hidden))
     if not hidden:
         raise ValueError(f"encoder {kind!r}: its feature size is the last obs_hidden width; "
                          "give at least one")  # fmt: skip
+    if kind == "onehot":
+        if sizes is None:
+            raise ValueError("encoder 'onehot' reads discrete observations, and this task's "
+                             "environment declares none (no `observation_sizes`); encoders "
+                             "for it: mlp, cnn, mixed")  # fmt: skip
+        return OneHotEncoder(sizes=tuple(sizes), hidden=tuple(hidden))
     features = hidden[-1]
     if kind == "cnn":
         return CNNEncoder(features=features)
@@ -148,6 +173,7 @@ class PerStateQNetwork(nn.Module):
 
 ENCODER_READS = {
     "mlp": "a vector [D]",
+    "onehot": "a vector [D] of discrete entries (the environment's observation_sizes)",
     "cnn": "a uint8 image [H, W, C]",
     "mixed": "{'symbolic': a vector [D], 'image': a uint8 image [H, W, C]}",
 }
@@ -164,7 +190,7 @@ def _fits(kind: str, observation: Any) -> bool:
     if kind == "mixed":
         return (isinstance(observation, dict) and set(observation) == {"symbolic", "image"}
                 and vector(observation["symbolic"]) and image(observation["image"]))  # fmt: skip
-    return (vector if kind == "mlp" else image)(observation)
+    return (vector if kind in ("mlp", "onehot") else image)(observation)
 
 
 def describe_observation(observation: Any) -> str:

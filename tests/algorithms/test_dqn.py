@@ -145,7 +145,7 @@ def test_preset_lookup_and_error_names_allowed():
     assert config.algo_preset_name(dataclasses.replace(PAPER, gamma=0.99)) == "dqn-paper"
     assert config.algo_preset_name(dataclasses.replace(PAPER, gamma=0.5)) is None
     with pytest.raises(
-        ValueError, match="allowed: dqn, dqn-paper, dqn-office, dqn-water, qlearning, pqn"
+        ValueError, match="allowed: dqn, dqn-paper, dqn-office, dqn-grid, dqn-water, qlearning, pqn"
     ):
         config.algo_preset("fast")
 

@@ -13,6 +13,7 @@ from rmgeco.nn.networks import (
     IndexedEncoder,
     MixedEncoder,
     MLPEncoder,
+    OneHotEncoder,
     PerStateQNetwork,
     QNetwork,
     check_encoder_fits,
@@ -101,6 +102,21 @@ def test_make_encoder_rejects_unknown_kind_naming_allowed():
         make_encoder("transformer")
 
 
+def test_onehot_encoder_is_the_mlp_over_each_entrys_one_hot():
+    obs = jnp.array([[0, 2], [3, 1], [1, 0]], jnp.int32)  # (row, col) cells of a 4 x 3 grid
+    encoder = make_encoder("onehot", (5, 2), sizes=(4, 3))
+    assert isinstance(encoder, OneHotEncoder)
+    params, out = _init_and_apply(encoder, obs)
+    inner = {"params": params["params"]["MLPEncoder_0"]}  # the MLP over the one-hots
+    assert _kernel_shapes(inner, "") == [(4 + 3, 5), (5, 2)]
+    by_hand = np.array([[1, 0, 0, 0, 0, 0, 1], [0, 0, 0, 1, 0, 1, 0], [0, 1, 0, 0, 1, 0, 0]],
+                       np.float32)  # fmt: skip
+    expected = MLPEncoder(hidden=(5, 2)).apply(inner, jnp.asarray(by_hand))
+    np.testing.assert_allclose(out, expected, rtol=1e-6)
+    with pytest.raises(ValueError, match="declares none \\(no `observation_sizes`\\)"):
+        make_encoder("onehot", (5, 2))
+
+
 def test_dueling_head_mean_q_equals_value():
     network = QNetwork(num_actions=4, encoder=MLPEncoder(), dueling=True)
     obs = jax.random.normal(KEY, (10, 6))
@@ -139,13 +155,13 @@ def test_an_encoder_is_checked_against_the_observation_it_would_read():
         check_encoder_fits(kind, fits, kind)  # each reads its own
     with pytest.raises(ValueError, match=r"^--algo.encoder cnn reads a uint8 image \[H, W, C\], "
                        r"and this task's observation is int32\[6\]; encoders that read it: "
-                       r"mlp$"):  # fmt: skip
+                       r"mlp, onehot$"):  # fmt: skip
         check_encoder_fits("cnn", vector, "--algo.encoder cnn")
     with pytest.raises(ValueError, match=r"observation is \{'image': uint8\[32, 32, 3\], "
                        r"'symbolic': int32\[6\]\}; encoders that read it: mixed$"):  # fmt: skip
         check_encoder_fits("mlp", mixed, "mlp")
     with pytest.raises(ValueError, match=r"float32\[32, 32, 3\]; encoders that read it: none "
-                       "of mlp, cnn, mixed"):  # fmt: skip
+                       "of mlp, onehot, cnn, mixed"):  # fmt: skip
         check_encoder_fits("cnn", jax.ShapeDtypeStruct((32, 32, 3), jnp.float32), "cnn")
 
 
