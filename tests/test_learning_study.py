@@ -147,6 +147,23 @@ def test_the_learning_figure_draws_median_lines_and_quartile_bands() -> None:
         percentile_curves([r for r in rows if r["statistic"] != "p75"])
 
 
+def test_the_office_presets_are_the_published_protocols() -> None:
+    crm, whole, single = (get_preset(n) for n in ("office-crm", "office", "office-single"))
+    assert isinstance(whole, LearningStudy) and isinstance(single, LearningStudy)
+    assert whole.train == dataclasses.replace(crm.train, recent_episodes=1000)  # as published
+    assert [whole.train_config(v).algo.name for v in whole.variants] == [
+        "qlearning"] * 4 + ["hrm"] * 2  # fmt: skip
+    assert whole.train_config("HRM").algo.learning_rate == crm.train.algo.learning_rate
+    (contexts,) = whole.context_groups()
+    assert sorted(c.description["task"] for c in contexts.source) == ["t1", "t2", "t3", "t4"]
+    (alone,) = single.context_groups()
+    assert [c.description for c in alone.source] == [{"task": "t3"}]
+    assert single.train.recent_episodes == 100
+    with pytest.raises(ValueError, match=r"tasks: \['t9'\]; give a list of distinct task "
+                       "names out of t1, t2, t3, t4"):  # fmt: skip
+        dataclasses.replace(single, task_options=('tasks=["t9"]',)).context_groups()
+
+
 def test_the_craft_presets_are_the_published_protocols() -> None:
     study = get_preset("craft")
     assert isinstance(study, LearningStudy)

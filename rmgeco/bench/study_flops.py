@@ -40,8 +40,8 @@ def study_of(config: StudyFlopsConfig) -> LearningStudy:
     study = get_preset(config.preset, config.quick)
     if not isinstance(study, LearningStudy):
         raise ValueError(f"preset {config.preset!r} is a transfer experiment; bench study "
-                         "sizes learning studies (office-crm, craft, craft-single, water, "
-                         "water-single)")  # fmt: skip
+                         "sizes learning studies (office-crm, office, office-single, craft, "
+                         "craft-single, water, water-single)")  # fmt: skip
     return study
 
 

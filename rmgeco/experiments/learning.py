@@ -69,9 +69,10 @@ evaluations took a fifth of the study's time. The published metric over the last
 training episodes is kept too (``recent_episodes``; ``craft-single``: 100)."""
 CRAFT_MAPS = tuple(f"map={i}" for i in range(1, 11))
 """The published Craft runs' maps, as :attr:`LearningStudy.groups`."""
-CRAFT_VARIANTS = ("plain", "RS", "CRM", "RS+CRM", "HRM", "RS+HRM")
-"""What the reference runs on Craft (``scripts/run_craft.sh``): Q-learning plain, with RS,
-with CRM and with both; HRM plain and with RS."""
+TABULAR_VARIANTS = ("plain", "RS", "CRM", "RS+CRM", "HRM", "RS+HRM")
+"""What the reference runs on Office and Craft (``scripts/run_office.sh``,
+``run_craft.sh``): Q-learning plain, with RS, with CRM and with both; HRM plain and with
+RS."""
 
 WATER_PROTOCOL = TrainConfig(
     algo=WATER, num_seeds=20, total_steps=2_000_000, eval_interval=20_000, eval_episodes=1,

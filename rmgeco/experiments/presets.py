@@ -21,7 +21,8 @@ from rmgeco.algorithms.dqn import GRID, OFFICE, DQNConfig
 from rmgeco.experiments.learning import (
     CRAFT_MAPS,
     CRAFT_PROTOCOL,
-    CRAFT_VARIANTS,
+    OFFICE_PROTOCOL,
+    TABULAR_VARIANTS,
     WATER_MAPS,
     WATER_PROTOCOL,
     WATER_QUICK_ALGO,
@@ -145,13 +146,25 @@ PRESETS: dict[str, Study] = {
         train=TrainConfig(num_seeds=2, total_steps=1_000, eval_interval=500, eval_episodes=2),
     ),
     "office-crm": LearningStudy(),
+    "office": LearningStudy(
+        name="office",
+        variants=TABULAR_VARIANTS,
+        train=dataclasses.replace(OFFICE_PROTOCOL, recent_episodes=1000),
+    ),
+    "office-single": LearningStudy(
+        name="office-single",
+        num_contexts=1,
+        task_options=('tasks=["t3"]',),
+        variants=TABULAR_VARIANTS,
+        train=dataclasses.replace(OFFICE_PROTOCOL, recent_episodes=100),  # as published
+    ),
     "craft": LearningStudy(
         name="craft",
         setting="craft",
         context_space="tasks",
         num_contexts=10,
         groups=CRAFT_MAPS,
-        variants=CRAFT_VARIANTS,
+        variants=TABULAR_VARIANTS,
         train=CRAFT_PROTOCOL,
     ),
     "craft-single": LearningStudy(
@@ -161,7 +174,7 @@ PRESETS: dict[str, Study] = {
         num_contexts=1,
         task_options=('tasks=["t10"]',),
         groups=CRAFT_MAPS,
-        variants=CRAFT_VARIANTS,
+        variants=TABULAR_VARIANTS,
         train=dataclasses.replace(CRAFT_PROTOCOL, recent_episodes=100),  # as published
     ),
     "water": LearningStudy(
@@ -231,6 +244,10 @@ ABOUT: dict[str, tuple[str, str]] = {
                    "4.0 min (2026-12-24)"),
     "office-crm": ("the reward-machine literature's Office protocol: Q-learning plain / RS / CRM "
                    "/ CRM+RS, 60 seeds, no transfer", "0.5 min"),
+    "office": ("the reward-machine literature's whole Office protocol: t1-t4 in turn, 60 "
+               "seeds, Q-learning plain / RS / CRM / RS+CRM, HRM / RS+HRM", "1.1 min (2026-12-24)"),
+    "office-single": ("the Office protocol's single task: t3 alone, 60 seeds, the same six "
+                      "variants", "0.8 min (2026-12-24)"),
     "craft": ("the reward-machine literature's Craft protocol: t1-t10 in turn, 6 runs on each "
               "of maps 1-10, Q-learning plain / RS / CRM / RS+CRM, HRM / RS+HRM",
               "23 min (2026-12-24; 35 min earlier that day)"),

@@ -3,6 +3,8 @@
 
 - ``tasks``: a context is one of t1-t4 on the published map; train on some, transfer to a
   held-out one. The observation (x, y) does not say which task is on, only the RM does.
+  The space's own option ``tasks`` (a list of task names, default all four) limits what is
+  drawn: the published office-single protocol is ``tasks=["t3"]`` with one context.
 - ``objects``: one task (option ``task``, default t3) on maps whose coffee (two cells), mail
   and office cells are drawn per context from the cells that hold no other object and are
   not the start; contexts whose task cannot be done within ``max_steps`` are drawn again.
@@ -21,7 +23,7 @@ import numpy as np
 
 from rmgeco.core.sampling import Candidates, Description
 from rmgeco.core.task import Resolution, Task
-from rmgeco.envs.drawn_space import DrawnKeySpace
+from rmgeco.envs.drawn_space import DrawnKeySpace, TaskChoiceSpace
 from rmgeco.envs.office.grid import DEFAULT_OBJECTS, HEIGHT, START, WIDTH
 from rmgeco.envs.office.task import TASKS, OfficeTask, office_task, optimal_steps
 
@@ -37,7 +39,7 @@ def _free_cells() -> list[tuple[int, int]]:
 
 @dataclass(frozen=True)
 class _OfficeSpace(DrawnKeySpace):
-    """What both spaces share: the Office task and its ``max_steps``."""
+    """An Office space: the Office task and its ``max_steps``."""
 
     setting: str = "office"
 
@@ -45,19 +47,10 @@ class _OfficeSpace(DrawnKeySpace):
         return office_task(options, resolution)
 
 
-@dataclass(frozen=True)
-class OfficeTasksSpace(_OfficeSpace):
-    """``tasks``: a context is one of t1-t4 (see the module docstring)."""
-
-    name: str = "tasks"
-    summary: str = "Office: which of t1-t4 the agent must do; the map is fixed"
-    drawn: str = "task"
-
-    def candidates(
-        self, task: Task, options: Mapping[str, Any], own: Mapping[str, Any]
-    ) -> Candidates:
-        return Candidates(draw=lambda rng: {"task": str(rng.choice(TASKS))},
-                          valid=lambda _: True, count=len(TASKS), what="Office tasks t1-t4")  # fmt: skip
+TASKS_SPACE = TaskChoiceSpace(
+    name="tasks", summary="Office: which of t1-t4 the agent must do; the map is fixed",
+    setting="office", factory=office_task, tasks=TASKS, world="Office",
+)  # fmt: skip
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ import pytest
 
 from rmgeco.core.registry import make_task
 from rmgeco.envs.office import office_params
-from rmgeco.envs.office.spaces import OfficeTasksSpace
+from rmgeco.envs.office.spaces import TASKS_SPACE
 from rmgeco.envs.step_limit import MAX_STEPS
 
 
@@ -81,7 +81,15 @@ def test_a_context_description_is_checked_too() -> None:
 )
 def test_sample_arguments_are_checked(args: tuple, options: dict, fragment: str) -> None:
     with pytest.raises(ValueError) as info:
-        OfficeTasksSpace().sample("office", *args, **options)
+        TASKS_SPACE.sample("office", *args, **options)
     assert fragment in str(info.value)
     with pytest.raises(ValueError, match=r"seed: -1; give an int >= 0"):
-        OfficeTasksSpace().sample("office", 2, 1, seed=-1)
+        TASKS_SPACE.sample("office", 2, 1, seed=-1)
+
+
+def test_the_tasks_option_limits_what_is_drawn() -> None:
+    drawn = TASKS_SPACE.sample("office", 1, 0, seed=3, tasks=["t3"])
+    assert [c.description for c in drawn.source] == [{"task": "t3"}]
+    with pytest.raises(ValueError, match=r"tasks: 't3'; give a list of distinct task names "
+                       "out of t1, t2, t3, t4"):  # fmt: skip
+        TASKS_SPACE.sample("office", 1, 0, tasks="t3")
