@@ -19,12 +19,15 @@ from dataclasses import dataclass
 from typing import Any, get_args
 
 from rmgeco.training.mods import mod_fields, parse_mods
-from rmgeco.training.train_config import GNNLayer, Readout
+from rmgeco.training.train_config import GNNLayer, GraphFeatures, Readout
 
 READOUTS: tuple[str, ...] = get_args(Readout)
 LAYERS: tuple[str, ...] = get_args(GNNLayer)
+FEATURES: tuple[str, ...] = get_args(GraphFeatures)
 OPTION_FIELDS = {"layer": "gnn_layer", "depth": "gnn_depth", "hidden": "gnn_hidden",
-                 "heads": "gnn_heads"}  # fmt: skip
+                 "heads": "gnn_heads", "features": "gnn_features"}  # fmt: skip
+CHOICES = {"layer": LAYERS, "features": FEATURES}
+"""The options that take a name, and the names allowed; the others take a positive int."""
 """Option key -> the TrainConfig field it sets."""
 
 
@@ -38,6 +41,7 @@ class Variant:
     depth: int | None = None
     hidden: int | None = None
     heads: int | None = None
+    features: str | None = None
 
     @property
     def options(self) -> dict[str, Any]:
@@ -103,9 +107,10 @@ def parse_variant(text: str) -> Variant:
 
 
 def _option_value(text: str, key: str, value: str) -> str | int:
-    if key == "layer":
-        if value not in LAYERS:
-            raise ValueError(f"variant {text!r}: layer {value!r}; allowed: {', '.join(LAYERS)}")
+    if key in CHOICES:
+        if value not in CHOICES[key]:
+            raise ValueError(f"variant {text!r}: {key} {value!r}; allowed: "
+                             f"{', '.join(CHOICES[key])}")  # fmt: skip
         return value
     if not (value.isascii() and value.isdigit()) or int(value) < 1:
         raise ValueError(f"variant {text!r}: {key}={value!r}; allowed: a positive integer")

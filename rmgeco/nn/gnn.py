@@ -40,7 +40,7 @@ import jax.numpy as jnp
 from rmgeco.nn.dense_edges import DenseEdges, DenseGraph
 from rmgeco.nn.dropout import HashDropout
 from rmgeco.nn.message_passing import BACKENDS, Edges, check_choice, make_edges
-from rmgeco.nn.readout import READOUTS, readout
+from rmgeco.nn.readout import READOUTS, readout, readout_width
 from rmgeco.rm.graph import RMGraph
 
 Array = jax.Array
@@ -251,7 +251,7 @@ class RMEncoder(nn.Module):
     @property
     def output_dim(self) -> int:
         """Width of the readout."""
-        return self.widths[-1] * (2 if self.readout == "both" else 1)
+        return readout_width(self.readout, self.widths[-1])
 
     def setup(self) -> None:
         check_choice("layer", self.layer, LAYERS)
@@ -288,8 +288,11 @@ class RMEncoder(nn.Module):
             x = jnp.where(real, x, 0.0)
         return x
 
-    def __call__(self, graph: AnyGraph, state: ArrayLike, deterministic: bool = True) -> Array:
-        """The embedding ``[..., D]`` of ``graph`` in RM state ``state`` (int ``[...]``)."""
-        return readout(
-            self.encode_nodes(graph, deterministic), graph.node_mask, state, self.readout
-        )
+    def __call__(
+        self, graph: AnyGraph, state: ArrayLike, deterministic: bool = True,
+        successors: ArrayLike | None = None,
+    ) -> Array:  # fmt: skip
+        """The embedding ``[..., D]`` of ``graph`` in RM state ``state`` (int ``[...]``);
+        the ``successors`` readout needs the graph's ``successor_weights``."""
+        return readout(self.encode_nodes(graph, deterministic), graph.node_mask, state,
+                       self.readout, successors)  # fmt: skip

@@ -26,6 +26,14 @@ Edge features, ``3 + P`` columns:
 
 So two machines that differ only in which proposition triggers an edge differ as graphs.
 Padding rows are all 0 and masked out; padded edges join node 0 to node 0.
+
+With ``placed=True`` (machines with :attr:`RewardMachine.state_places`: where the policy
+needs to know which way a state lies, not only how far), four node columns follow:
+``has_place``, ``place_row``, ``place_col`` (0 without a place) and ``potential`` (phi, the
+shaping potential: the discounted distance to the goal under the machine), and two edge
+columns: ``move_row``, ``move_col`` (the target's place minus the source's; 0 where either
+has none). :func:`successor_weights` sorts each state's successors by the way they lie
+(:data:`SUCCESSOR_SLOTS`), for the ``successors`` readout (:mod:`rmgeco.nn.readout`).
 """
 
 from __future__ import annotations
@@ -43,16 +51,25 @@ from rmgeco.rm.shaping import potentials, shaped_reward, transitions
 
 NODE_IS_INITIAL, NODE_IS_TERMINAL, NODE_PROPOSITIONS = 0, 1, 2
 EDGE_REWARD, EDGE_SHAPED_REWARD, EDGE_LITERALS = 0, 1, 2
+PLACED_NODE_COLUMNS = ("has_place", "place_row", "place_col", "potential")
+PLACED_EDGE_COLUMNS = ("move_row", "move_col")
+SUCCESSOR_SLOTS = ("up", "down", "left", "right")
+"""The ways a successor can lie from its state, by the larger of the row and column moves
+(a tie counts as a row move): row decreasing is up, increasing down; column decreasing
+left, increasing right."""
 
 
-def node_feature_names(propositions: Sequence[str]) -> list[str]:
+def node_feature_names(propositions: Sequence[str], placed: bool = False) -> list[str]:
     """One name per node-feature column."""
-    return ["is_initial", "is_terminal", *(f"state:{p}" for p in propositions)]
+    extra = list(PLACED_NODE_COLUMNS) if placed else []
+    return ["is_initial", "is_terminal", *(f"state:{p}" for p in propositions), *extra]
 
 
-def edge_feature_names(propositions: Sequence[str]) -> list[str]:
+def edge_feature_names(propositions: Sequence[str], placed: bool = False) -> list[str]:
     """One name per edge-feature column."""
-    return ["reward", "shaped_reward", *(f"literal:{p}" for p in propositions), "is_self_loop"]
+    extra = list(PLACED_EDGE_COLUMNS) if placed else []
+    return ["reward", "shaped_reward", *(f"literal:{p}" for p in propositions), "is_self_loop",
+            *extra]  # fmt: skip
 
 
 @jax.tree_util.register_dataclass
@@ -158,28 +175,76 @@ def _alphabet(rm: RewardMachine, propositions: Sequence[str] | None) -> dict[str
     return {name: i for i, name in enumerate(names)}
 
 
+def _places(rm: RewardMachine) -> np.ndarray:
+    """float32[N, 3]: (has_place, row, col) per state; all 0 without a place."""
+    out = np.zeros((rm.num_states, 3), dtype=np.float32)
+    for state, place in enumerate(rm.state_places):
+        if place is not None:
+            out[state] = (1.0, *place)
+    return out
+
+
+def _move(places: np.ndarray, u: int, v: int) -> np.ndarray:
+    """The target's place minus the source's, (0, 0) where either has none."""
+    if places[u, 0] and places[v, 0]:
+        return places[v, 1:] - places[u, 1:]
+    return np.zeros(2, dtype=np.float32)
+
+
+def has_places(rm: RewardMachine) -> bool:
+    """Whether any state of the machine has a place (:attr:`RewardMachine.state_places`)."""
+    return any(place is not None for place in rm.state_places)
+
+
+def successor_weights(rm: RewardMachine, num_nodes: int | None = None) -> np.ndarray:
+    """float32[N, 4, N]: row ``[u, k]`` averages the successors of ``u`` that lie in way
+    ``k`` of :data:`SUCCESSOR_SLOTS` (edges to other states, both placed; each successor
+    counted once); all 0 where none lies that way. Padded with zeros to ``num_nodes``."""
+    size = rm.num_states if num_nodes is None else num_nodes
+    places = _places(rm)
+    out = np.zeros((size, len(SUCCESSOR_SLOTS), size), dtype=np.float32)
+    for u, v, _, _ in transitions(rm):
+        row, col = _move(places, u, v)
+        if u == v or (row == 0 and col == 0):
+            continue
+        slot = (0 if row < 0 else 1) if abs(row) >= abs(col) else (2 if col < 0 else 3)
+        out[u, slot, v] = 1.0
+    totals = out.sum(axis=-1, keepdims=True)
+    return np.divide(out, totals, out=np.zeros_like(out), where=totals > 0)
+
+
 def to_graph(
     rm: RewardMachine,
     gamma: float = 0.9,
     num_nodes: int | None = None,
     num_edges: int | None = None,
     propositions: Sequence[str] | None = None,
+    placed: bool = False,
 ) -> RMGraph:
     """The machine as an :class:`RMGraph`, padded to ``num_nodes`` and ``num_edges`` when
     given (default: no padding). ``gamma`` is the shaping discount of the shaped-reward
     column; ``propositions`` a superset of the machine's alphabet that fixes the literal
-    columns (default ``rm.propositions``)."""
+    columns (default ``rm.propositions``); ``placed`` adds the place and potential columns
+    (module docstring)."""
     columns = _alphabet(rm, propositions)
     rows = _graph_edges(rm, gamma)
     width = len(columns)
-    edge_features = np.zeros((len(rows), 3 + width), dtype=np.float32)
+    places = _places(rm)
+    extra = len(PLACED_EDGE_COLUMNS) if placed else 0
+    edge_features = np.zeros((len(rows), 3 + width + extra), dtype=np.float32)
     for i, (_, u, v, term, reward, shaped) in enumerate(rows):
         edge_features[i, EDGE_REWARD] = reward
         edge_features[i, EDGE_SHAPED_REWARD] = shaped
         edge_features[i, EDGE_LITERALS : EDGE_LITERALS + width] = _literals(term, columns, width)
-        edge_features[i, -1] = float(u == v)
+        edge_features[i, 2 + width] = float(u == v)
+        if placed:
+            edge_features[i, 3 + width :] = _move(places, u, v)
+    node_features = _node_features(rm, columns)
+    if placed:
+        phi = np.asarray(potentials(rm, gamma), dtype=np.float32)[:, None]
+        node_features = np.concatenate([node_features, places, phi], axis=1)
     graph = RMGraph(
-        node_features=_node_features(rm, columns),
+        node_features=node_features,
         node_mask=np.ones(rm.num_states, dtype=bool),
         senders=np.array([r[1] for r in rows], dtype=np.int32).reshape(-1),
         receivers=np.array([r[2] for r in rows], dtype=np.int32).reshape(-1),

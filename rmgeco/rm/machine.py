@@ -67,7 +67,11 @@ class RewardMachine:
     one per state, None for "never") say which label places the machine in a state when an
     episode starts: :meth:`start_state` gives the first non-terminal state whose formula holds
     for the first label, else ``initial``. Task machines use it so that the machine starts in
-    the sector where the taxi starts.
+    the sector where the taxi starts. ``state_places`` (optional, one per state, None for a
+    state with no place) put states on the world's map as ``(row, col)`` scaled to [0, 1]:
+    Multi-Taxi's sector states sit at their sectors' centres. They describe, never decide:
+    two machines that differ only in places are equal; the GNN's ``placed`` features and
+    ``successors`` readout read them (:mod:`rmgeco.rm.graph`).
     """
 
     num_states: int
@@ -78,6 +82,7 @@ class RewardMachine:
     state_names: tuple[str, ...] = ()
     no_match: NoMatch = NoMatch.ERROR
     state_formulas: tuple[Formula | None, ...] = ()
+    state_places: tuple[tuple[float, float] | None, ...] = field(default=(), compare=False)
     _outgoing: dict[int, tuple[Edge, ...]] = field(
         default_factory=dict, init=False, repr=False, compare=False
     )
@@ -93,6 +98,7 @@ class RewardMachine:
         state_names: Sequence[str] = (),
         no_match: NoMatch | str = NoMatch.ERROR,
         state_formulas: Sequence[str | Formula | None] = (),
+        state_places: Sequence[tuple[float, float] | None] = (),
     ) -> RewardMachine:
         """A machine from ``(source, target, formula, reward)`` tuples; formulas may be text.
 
@@ -122,6 +128,7 @@ class RewardMachine:
             tuple(state_names),
             NoMatch(no_match),
             where,
+            tuple(None if p is None else (float(p[0]), float(p[1])) for p in state_places),
         )
 
     def __post_init__(self) -> None:
@@ -226,6 +233,8 @@ def _validate(machine: RewardMachine) -> None:
         raise RewardMachineError(f"the initial state {machine.initial} is also terminal")
     if machine.state_names and len(machine.state_names) != n:
         raise RewardMachineError(f"state_names: {len(machine.state_names)} names for {n} states")
+    if machine.state_places and len(machine.state_places) != n:
+        raise RewardMachineError(f"state_places: {len(machine.state_places)} places for {n} states")
     if machine.state_formulas and len(machine.state_formulas) != n:
         raise RewardMachineError(
             f"state_formulas: {len(machine.state_formulas)} formulas for {n} states"

@@ -33,7 +33,15 @@ from rmgeco.nn.dense_edges import DenseGraph, to_dense
 from rmgeco.nn.gnn import RMEncoder
 from rmgeco.nn.readout import gather_readout
 from rmgeco.rm.compiled import CompiledRM, machine_sizes, make_bank
-from rmgeco.rm.graph import EDGE_SHAPED_REWARD, NODE_PROPOSITIONS, RMGraph, stack_graphs, to_graph
+from rmgeco.rm.graph import (
+    EDGE_SHAPED_REWARD,
+    NODE_PROPOSITIONS,
+    RMGraph,
+    has_places,
+    stack_graphs,
+    successor_weights,
+    to_graph,
+)
 from rmgeco.rm.machine import RewardMachine
 from rmgeco.rm.shaping import potentials
 from rmgeco.training.seeds import run_seeds
@@ -58,6 +66,9 @@ class ContextArrays(struct.PyTreeNode):
     """int32[C, K, 2]: each context's counterfactual experiences, as (context, RM state)
     pairs: every non-terminal state of every context sharing its env params (CRM's tasks of
     one world, :func:`counterfactual_rows`), (-1, -1) as padding; None without CRM."""
+    successors: jax.Array | None = None
+    """float32[C, U, 4, U]: each machine's :func:`rmgeco.rm.graph.successor_weights`, for
+    the 'successors' readout; None for other readouts."""
     state_index: jax.Array | None = None
     """int32[C, U]: where each (context, RM state) sits in the 'machine_state' abstract
     state's one-hot (:func:`machine_state_index`), -1 for none; None for other kinds."""
@@ -105,8 +116,9 @@ MachineSet = tuple[Sequence[RewardMachine], Any]
 
 
 def _graph(config: TrainConfig, machine: RewardMachine, alphabet: tuple[str, ...]) -> RMGraph:
-    graph = to_graph(machine, config.shaping_gamma, propositions=alphabet)
-    if config.gnn_features == "all":
+    placed = config.gnn_features == "placed"
+    graph = to_graph(machine, config.shaping_gamma, propositions=alphabet, placed=placed)
+    if config.gnn_features in ("all", "placed"):
         return graph
     # The paper's graph: node features = the state's propositions, edge feature = the
     # shaped RM reward alone.
@@ -154,7 +166,18 @@ def _graphs(
     alphabet = machines[0].propositions
     if any(m.propositions != alphabet for m in machines):
         raise ValueError("every reward machine of a run needs the same propositions")
+    check_places(config, machines)
     return {name: [_graph(config, m, alphabet) for m in ms] for name, ms in sets.items()}
+
+
+def check_places(config: TrainConfig, machines: Sequence[RewardMachine]) -> None:
+    """ValueError where a GECO option reads states' places and a machine has none."""
+    wanted = [f"--gnn-features {config.gnn_features}"] * (config.gnn_features == "placed")
+    wanted += [f"--gnn-readout {config.gnn_readout}"] * (config.gnn_readout == "successors")
+    if config.geco and wanted and not all(has_places(m) for m in machines):
+        raise ValueError(f"{' and '.join(wanted)} read where machine states lie on the map "
+                         "(RewardMachine.state_places); these machines place none of their "
+                         "states (Multi-Taxi's do)")  # fmt: skip
 
 
 def run_shapes(config: TrainConfig, sets: Mapping[str, Sequence[RewardMachine]]) -> Shapes:
@@ -249,6 +272,9 @@ def context_arrays(
             rm=make_bank(ms, states, edges, terms).compiled,
             potentials=jnp.asarray(phi),
             graphs=jax.tree.map(jnp.asarray, bank) if config.geco else None,
+            successors=jnp.asarray(np.stack([successor_weights(m, states) for m in ms]))
+            if config.geco and config.gnn_readout == "successors"
+            else None,
             crm_rows=jnp.asarray(counterfactual_rows(siblings(params, len(ms)), ms))
             if config.counterfactual_batch
             else None,
@@ -388,7 +414,8 @@ def agent_inputs(
             abstract = jax.nn.one_hot(u, setup.num_rm_states, dtype=jnp.float32)
     if nodes is not None and contexts.graphs is not None:
         mask = contexts.graphs.node_mask
-        embedding = gather_readout(nodes, mask, rm_id, u, config.gnn_readout)
+        embedding = gather_readout(nodes, mask, rm_id, u, config.gnn_readout,
+                                   contexts.successors)  # fmt: skip
     rm_id, u = jnp.asarray(rm_id, jnp.int32), jnp.asarray(u, jnp.int32)
     edges = None
     if spec_of(config.algo).supports.options:  # where the current state's edges lead

@@ -30,8 +30,8 @@ from rmgeco.config_json import config_fields
 from rmgeco.field_checks import check_fields
 
 AbstractStateKind = Literal["labels", "rm_state", "machine_state"]
-GraphFeatures = Literal["all", "paper"]
-Readout = Literal["current", "mean", "both"]
+GraphFeatures = Literal["all", "paper", "placed"]
+Readout = Literal["current", "mean", "both", "successors"]
 GNNLayer = Literal["gat", "gatv2", "gine"]
 GNNBackend = Literal["dense", "segment", "incidence"]
 DropoutImpl = Literal["hash", "threefry"]
@@ -78,7 +78,9 @@ class TrainConfig:
     gnn_heads: int = 1
     """Attention heads of the GAT layers."""
     gnn_readout: Readout = "current"
-    """GNN readout: the current RM state's node, the mean of all nodes, or both."""
+    """GNN readout: the current RM state's node, the mean of all nodes, both, or
+    'successors' (the current node, then the mean of its successors that lie up, down, left,
+    right: machines whose states have places, Multi-Taxi's)."""
     gnn_dropout: float = 0.5
     """Dropout between GNN layers during updates (acting and evaluation are deterministic)."""
     gnn_backend: GNNBackend = "dense"
@@ -87,7 +89,9 @@ class TrainConfig:
     gnn_dropout_impl: DropoutImpl = "hash"
     """GNN dropout masks: 'hash' (a counter hash: cheap on CPU) or 'threefry' (nn.Dropout)."""
     gnn_features: GraphFeatures = "all"
-    """Graph features: 'all' (rmgeco.rm.graph's columns) or 'paper' (labels; shaped reward)."""
+    """Graph features: 'all' (rmgeco.rm.graph's columns), 'paper' (labels; shaped reward) or
+    'placed' (all, with each state's place and potential and each edge's move: machines
+    whose states have places, Multi-Taxi's)."""
     context_order: ContextOrder = "uniform"
     """Training contexts per episode: drawn 'uniform'ly (the paper's Algorithm 1) or in turn,
     'round_robin' (the reward-machine literature's multi-task protocol)."""

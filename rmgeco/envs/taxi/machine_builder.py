@@ -168,6 +168,19 @@ class MachineBuilder:
             out.append(f"{prefix}{special}" if low or prefix else special)
         return [*out, self.task.terminal]
 
+    def place(self, state: int) -> tuple[float, float] | None:
+        """Where a state sits on the map (:attr:`RewardMachine.state_places`): a sector
+        state at its sector's centre; the special state at its one target cell (or station),
+        None where it has several; the terminal state nowhere."""
+        if state == self.terminal:
+            return None
+        sector = self.sector_of(state)
+        if sector is not None:
+            return self.sectors.place(self.sectors.cells(sector))
+        g, low = self.families[state // self.width]
+        cells = sorted(self.task.stations or ()) if low else sorted(self.task.stages[g].cells)
+        return self.sectors.place(cells) if len(cells) == 1 else None
+
     def formula(self, literals: Literals) -> str:
         order = [p for p in self.alphabet if p in literals]
         text = " & ".join(p if literals[p] else f"!{p}" for p in order)
@@ -203,6 +216,7 @@ class MachineBuilder:
             num_states=self.terminal + 1,
             state_names=self.names(),
             state_formulas=[*start, None],
+            state_places=[self.place(u) for u in range(self.terminal + 1)],
         )
 
 

@@ -108,6 +108,15 @@ class Sectors:
         targets = {(int(r), int(c)) for r, c in self.moves[cell]}
         return sorted(targets - {cell})
 
+    def place(self, cells: list[Cell]) -> tuple[float, float] | None:
+        """The cells' centre as (row, col) scaled to [0, 1] by the map's larger side (the
+        padded map's, so every map of a task shares the frame); None for no cells."""
+        if not cells:
+            return None
+        scale = max(max(self.blocked.shape) - 1, 1)
+        rows, cols = zip(*cells, strict=True)
+        return float(np.mean(rows)) / scale, float(np.mean(cols)) / scale
+
     @property
     def free_cells(self) -> list[Cell]:
         rows, cols = np.nonzero(~self.blocked)
