@@ -396,6 +396,24 @@ def encode_bank(
     return jnp.asarray(nodes)
 
 
+def encode_rows(
+    setup: Setup,
+    graphs: RMGraph | DenseGraph | None,
+    embed_params: Any,
+    rm_id: jax.Array,
+    dropout_key: jax.Array | None = None,
+) -> jax.Array:
+    """Node embeddings ``[C, N, D]`` with only the machines ``rm_id`` (int, any shape)
+    encoded, the other rows 0: the bank's rows at those machines, for a GNN pass over as many
+    graphs as ``rm_id`` holds (``gnn_encode="rows"``)."""
+    assert graphs is not None
+    count = int(graphs.node_mask.shape[0])
+    ids = jnp.ravel(jnp.asarray(rm_id, jnp.int32))
+    nodes = encode_bank(setup, jax.tree.map(lambda leaf: leaf[ids], graphs), embed_params,
+                        dropout_key)  # fmt: skip
+    return jnp.zeros((count, *nodes.shape[1:]), nodes.dtype).at[ids].set(nodes)
+
+
 def agent_inputs(
     setup: Setup, contexts: ContextArrays, obs: Any, rm_id: jax.Array, u: jax.Array,
     label: jax.Array | None, nodes: jax.Array | None,

@@ -47,7 +47,14 @@ from rmgeco.training.episodes import (
 )
 from rmgeco.training.recent import RecentEpisodes
 from rmgeco.training.seeds import pad_seeds, run_seeds, seed_keys, seed_parallel
-from rmgeco.training.setup import ContextArrays, Setup, agent_inputs, encode_bank, same_shapes
+from rmgeco.training.setup import (
+    ContextArrays,
+    Setup,
+    agent_inputs,
+    encode_bank,
+    encode_rows,
+    same_shapes,
+)
 from rmgeco.training.train_config import TrainConfig
 
 __all__ = [
@@ -69,7 +76,7 @@ class TrainState(struct.PyTreeNode):
     label: jax.Array  # bool[P]: the current env state's propositions
     episode_return: jax.Array  # float32: the task's (unshaped) return so far
     episode_length: jax.Array  # int32
-    embeddings: jax.Array | None  # float32[C, N, D]: the online GNN's, for acting
+    embeddings: jax.Array | None  # float32[C, N, D]: the online GNN's, for acting ("bank")
     target_embeddings: jax.Array | None  # float32[C, N, D]: of the algorithm's target_params
     key: jax.Array
     step: jax.Array  # int32[]: env steps taken per seed, all its envs (shared, unbatched)
@@ -168,8 +175,12 @@ def env_step(setup: Setup, contexts: ContextArrays, state: TrainState, stats: Ch
     state until then)."""
     algorithm = setup.algorithm
     key, act_key, env_key, reset_key = jax.random.split(state.key, 4)
+    embeddings = state.embeddings
+    if setup.encoder is not None and setup.config.gnn_encode == "rows":  # this step's machines
+        embed = algorithm.params(state.agent).embed
+        embeddings = encode_rows(setup, contexts.graphs, embed, state.context)
     inputs = agent_inputs(setup, contexts, state.obs, state.context, state.rm_state,
-                          state.label, state.embeddings)  # fmt: skip
+                          state.label, embeddings)  # fmt: skip
     action, agent = algorithm.act(act_key, state.agent, setup.network, inputs, state.step)
     world = over_envs(setup, lambda *a: _world_step(setup, contexts, *a))
     transition, experience, env_state, label, u_next, task_reward, success = world(
@@ -212,7 +223,9 @@ class Featurizer:
         nodes: jax.Array | None = None,
     ) -> tuple[Inputs, Inputs]:  # fmt: skip
         setup, contexts, extras = self.setup, self.contexts, batch.extras
-        if setup.encoder is not None and nodes is None:
+        if setup.encoder is not None and nodes is None and setup.config.gnn_encode == "rows":
+            nodes = encode_rows(setup, contexts.graphs, embed, extras["rm"], dropout_key)
+        elif setup.encoder is not None and nodes is None:
             nodes = encode_bank(setup, contexts.graphs, embed, dropout_key)
         now = agent_inputs(setup, contexts, batch.obs, extras["rm"], extras["u"],
                            extras.get("label"), nodes)  # fmt: skip
@@ -229,7 +242,7 @@ def learn(setup: Setup, contexts: ContextArrays, state: TrainState, stats: Chunk
     agent, metrics = algorithm.update((sample_key, dropout_key), state.agent, setup.network,
                                       featurize)  # fmt: skip
     embeddings = state.embeddings
-    if setup.encoder is not None:
+    if setup.encoder is not None and setup.config.gnn_encode == "bank":  # "rows": at acting
         embeddings = encode_bank(setup, contexts.graphs, algorithm.params(agent).embed)
     stats = stats.replace(
         updates=stats.updates + 1,

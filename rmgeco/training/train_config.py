@@ -35,6 +35,7 @@ Readout = Literal["current", "mean", "both", "successors"]
 GNNLayer = Literal["gat", "gatv2", "gine"]
 GNNBackend = Literal["dense", "segment", "incidence"]
 DropoutImpl = Literal["hash", "threefry"]
+GNNEncode = Literal["bank", "rows"]
 ContextOrder = Literal["uniform", "round_robin"]
 T = TypeVar("T")
 SetByCommand = Annotated[T, tyro.conf.Suppress]
@@ -88,6 +89,11 @@ class TrainConfig:
     'segment' or 'incidence' (see docs/gnn.md)."""
     gnn_dropout_impl: DropoutImpl = "hash"
     """GNN dropout masks: 'hash' (a counter hash: cheap on CPU) or 'threefry' (nn.Dropout)."""
+    gnn_encode: GNNEncode = "bank"
+    """Which machines the GNN encodes in training: the 'bank' (every context's, once per
+    update and once after it for acting: cheapest for a few contexts) or the 'rows' (only
+    the sampled experiences' machines, and the acting context's at each step: for hundreds
+    of contexts, where the bank's cost grows with their number)."""
     gnn_features: GraphFeatures = "all"
     """Graph features: 'all' (rmgeco.rm.graph's columns), 'paper' (labels; shaped reward) or
     'placed' (all, with each state's place and potential and each edge's move: machines

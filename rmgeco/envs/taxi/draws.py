@@ -246,6 +246,29 @@ def obstacle_candidates(
     return Candidates(draw, valid, count_wall_patterns(base, slots), what), env_options
 
 
+def world_candidates(env_options: dict[str, Any], space: str) -> Candidates:
+    """The ``walls-entities`` draw: a wall pattern as ``obstacles`` draws it and the
+    passenger cells as the entity spaces draw them, both per context; connected maps only."""
+    base = _base_map(env_options)
+    params = make_env(**env_options)[1]
+    if not is_connected(_with_walls_of(params, with_walls(base, []))):
+        raise ValueError(f"{space}: the map is not connected even with no inner walls")
+    slots, options = wall_slots(base), TaxiOptions(**env_options)
+
+    def draw(rng: np.random.Generator) -> Description | None:
+        pins = draw_pins(rng, base.free_cells, options)
+        walled = {"domain_map": format_map(with_walls(base, draw_walls(rng, slots)))}
+        return None if pins is None else walled | pins
+
+    def valid(description: Description) -> bool:
+        return is_connected(_with_walls_of(params, parse_map(description["domain_map"])))
+
+    patterns, pins = count_wall_patterns(base, slots), count_pins(len(base.free_cells), options)
+    count = None if patterns is None or pins is None else patterns * pins
+    what = f"connected wall patterns on {len(slots)} slots x {len(base.free_cells)} free cells"
+    return Candidates(draw, valid, count, what)
+
+
 def entity_candidates(env_options: dict[str, Any], space: str) -> Candidates:
     """The entity spaces' draw: pinned passenger cells on the setting's (connected) map."""
     if not is_connected(make_env(**env_options)[1]):

@@ -26,6 +26,7 @@ from rmgeco.envs.taxi.settings import SETTINGS, TaskSetting, get_setting
 
 __all__ = [
     "CONTEXT_SPACES", "Context", "ContextSet", "ContextSpace", "EntitySpace", "ObstacleSpace",
+    "WorldSpace",
     "get_context_space",
 ]  # fmt: skip
 
@@ -161,12 +162,25 @@ class EntitySpace(ContextSpace):
         return walls.entity_candidates(env_options, self.name), env_options
 
 
+@dataclass(frozen=True)
+class WorldSpace(ContextSpace):
+    """Walls and passenger cells both vary, each context drawing its own (many distinct
+    contexts on a larger map: the zero-shot protocol, ``docs/zero-shot.md``); the
+    passengers' cells are hidden from the observation."""
+
+    def _candidates(
+        self, rng: np.random.Generator, env_options: dict[str, Any], space_opts: dict[str, Any]
+    ) -> tuple[walls.Candidates, dict[str, Any]]:
+        return walls.world_candidates(env_options, self.name), env_options
+
+
 CONTEXT_SPACES: dict[str, ContextSpace] = {
     space.name: space
     for space in (
         ObstacleSpace("obstacles", "walls vary; passenger cells fixed", observe_entities=True),
         EntitySpace("fixed-entities", "passenger cells vary, hidden from the obs", False),
         EntitySpace("changing-entities", "passenger cells vary, in the obs", True),
+        WorldSpace("walls-entities", "walls and passenger cells vary, cells hidden", False),
     )
 }
 """The named context spaces (see ``docs/contexts.md``)."""
