@@ -19,10 +19,11 @@ from typing import Annotated, Literal
 import tyro
 
 from rmgeco.algorithms import algo_preset
-from rmgeco.atomic import check_can_write
+from rmgeco.atomic import check_can_write, write_text_atomic
 from rmgeco.commands.algo_flag import parse_command, selector
 from rmgeco.experiments.analysis import claim_scope, metric_rows, study_metrics, summary_markdown
 from rmgeco.experiments.claims import claim_rows, claims_markdown
+from rmgeco.experiments.draws import draws_markdown, stack_draws
 from rmgeco.experiments.executor_options import ExecutorOptions
 from rmgeco.experiments.executors import Executor
 from rmgeco.experiments.learning import LearningStudy, run_learning_study
@@ -53,7 +54,19 @@ def run_study(
 ) -> str:  # fmt: skip
     """Run (or resume) the study into ``out`` with ``executor`` (default: local); write and
     return its metrics summary. With ``log="tensorboard"`` every run also writes TensorBoard
-    event files into ``out/tensorboard/<unit>/seed_<i>``."""
+    event files into ``out/tensorboard/<unit>/seed_<i>``. With ``context_draws`` > 1,
+    one study per draw in ``out/draw-<seed>``, and a combined summary
+    (:mod:`rmgeco.experiments.draws`)."""
+    if config.context_draws > 1:
+        return run_draws(config, out, resume, report, log, executor)
+    return _run_one(config, out, resume, report, log, executor)[0]
+
+
+def _run_one(
+    config: ExperimentConfig, out: Path, resume: bool, report: Callable[[str], None],
+    log: LogFormat, executor: Executor | None,
+) -> tuple[str, dict]:  # fmt: skip
+    """One draw's study: its summary text and per-seed metrics."""
     if log == "tensorboard":
         check_tensorboard()
         check_can_write(out / "tensorboard", "the TensorBoard event files (--log tensorboard)")
@@ -70,6 +83,26 @@ def run_study(
     text = summary_markdown(config, rows, time.perf_counter() - began, store.unit_seconds())
     text += claims_markdown(claim_rows(per_seed, claim_scope(config)))
     store.write_summary(text)
+    return text, per_seed
+
+
+def run_draws(
+    config: ExperimentConfig, out: Path, resume: bool = False,
+    report: Callable[[str], None] = print, log: LogFormat = "csv",
+    executor: Executor | None = None,
+) -> str:  # fmt: skip
+    """The study on each of its context draws (:func:`run_study` into ``out/draw-<seed>``,
+    resumable draw by draw), then ``out/summary.md`` over all of them."""
+    began = time.perf_counter()
+    seeds = [config.context_seed + i for i in range(config.context_draws)]
+    per_draw = []
+    for i, seed in enumerate(seeds):
+        report(f"draw {i + 1}/{len(seeds)}: context seed {seed}")
+        draw = dataclasses.replace(config, context_seed=seed, context_draws=1)
+        per_draw.append(_run_one(draw, out / f"draw-{seed}", resume, report, log, executor)[1])
+    text = draws_markdown(config.name, seeds, stack_draws(per_draw), claim_scope(config),
+                          time.perf_counter() - began)  # fmt: skip
+    write_text_atomic(out / "summary.md", text)
     return text
 
 
@@ -121,7 +154,8 @@ def _run(command: StudyCommand, default_out: Path) -> int:
         # First: Ray starts before this process's JAX computes anything.
         executor = make_executor(command.run_on)
         print(run_study(study, out, command.resume, log=command.log, executor=executor))
-    print(f"results in {out}; plot them with `rmgeco plot {out}`")
+    where = out / "draw-<seed>" if getattr(study, "context_draws", 1) > 1 else out
+    print(f"results in {out}; plot them with `rmgeco plot {where}`")
     return 0
 
 

@@ -156,15 +156,20 @@ def _pairs(claim: Claim, per_seed: Mapping[Key, Any], scope: Scope) -> list[tupl
     return pairs
 
 
-def claim_rows(per_seed: Mapping[Key, Mapping[str, Any]], scope: Scope) -> list[dict[str, Any]]:
-    """One row per (claim, comparison) the study can speak to (see the module docstring)."""
+def claim_rows(
+    per_seed: Mapping[Key, Mapping[str, Any]], scope: Scope,
+    difference: Callable[[np.ndarray, np.ndarray], tuple[float, float, float]] = difference_ci,
+) -> list[dict[str, Any]]:  # fmt: skip
+    """One row per (claim, comparison) the study can speak to (see the module docstring);
+    ``difference`` gives ``(difference, low, high)`` of two variants' per-seed values (over
+    several context draws: :func:`rmgeco.experiments.draws.hierarchical_difference_ci`)."""
     rows = []
     for claim in CLAIMS:
         statement = claim.statement.format(coarse=scope.size(scope.coarsest),
                                            fine=scope.size(scope.finest))  # fmt: skip
         for key, other in _pairs(claim, per_seed, scope):
             x, y = _values(per_seed[key][claim.metric]), _values(per_seed[other][claim.metric])
-            diff, low, high = difference_ci(x, y)
+            diff, low, high = difference(x, y)
             better = (y, x) if claim.metric.endswith("time_to_threshold") else (x, y)
             rows.append({
                 "claim": claim.name, "statement": statement, "resolution": key[0],
@@ -176,13 +181,17 @@ def claim_rows(per_seed: Mapping[Key, Mapping[str, Any]], scope: Scope) -> list[
     return rows
 
 
-def claims_markdown(rows: list[dict[str, Any]]) -> str:
+SEEDS_NOTE = ("GECO minus its baseline, mean over seeds [95 % bootstrap CI]; P: probability of "
+              "improvement; the word from the CI (`rmgeco/experiments/claims.py`).")  # fmt: skip
+
+
+def claims_markdown(
+    rows: list[dict[str, Any]], title: str = "The paper's claims", note: str = SEEDS_NOTE
+) -> str:
     """The claims table that ends a study's ``summary.md`` (empty when no claim applies)."""
     if not rows:
         return ""
-    lines = ["", "## The paper's claims", "",
-             "GECO minus its baseline, mean over seeds [95 % bootstrap CI]; P: probability of "
-             "improvement; the word from the CI (`rmgeco/experiments/claims.py`).", "",
+    lines = ["", f"## {title}", "", note, "",
              "| claim | statement | resolution | n | variant vs baseline | metric | difference | P | word |",
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]  # fmt: skip
     for r in rows:

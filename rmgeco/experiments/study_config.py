@@ -66,6 +66,10 @@ class ExperimentConfig:
     """Target contexts (the paper: one)."""
     context_seed: int = 0
     """Seed of the context draws."""
+    context_draws: int = 1
+    """Context draws the study runs on: one study per seed ``context_seed``,
+    ``context_seed + 1``, ... (each in its own folder, ``draw-<seed>``), summarised together
+    with CIs from a hierarchical bootstrap over draws, then seeds (``docs/metrics.md``)."""
     target_steps: int = 50_000
     """Environment steps per seed on the target (transfer and scratch); the source runs'
     are --total-steps."""
@@ -92,7 +96,7 @@ class ExperimentConfig:
         self.all_variants()
         if not self.source_sizes or min(self.source_sizes) < 1:
             raise ValueError(f"source_sizes {self.source_sizes}: need at least one size >= 1")
-        for name in ("num_target", "target_steps", "jumpstart_evals"):
+        for name in ("num_target", "target_steps", "jumpstart_evals", "context_draws"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name}={getattr(self, name)}: must be at least 1")
         if self.target_steps % self.train.eval_interval:
