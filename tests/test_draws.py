@@ -15,6 +15,7 @@ from rmgeco.experiments.draws import (
     hierarchical_difference_ci,
     stack_draws,
 )
+from rmgeco.experiments.presets import PRESETS, ZERO_SHOT_LEVERS, get_preset
 from rmgeco.experiments.study_config import ExperimentConfig
 
 
@@ -83,3 +84,21 @@ def test_the_combined_summary_says_whether_the_zero_shot_target_is_met() -> None
 def test_context_draws_must_be_positive() -> None:
     with pytest.raises(ValueError, match="context_draws=0: must be at least 1"):
         ExperimentConfig(context_draws=0)
+
+
+def test_the_zero_shot_presets_are_fig7_s_protocol_on_several_draws() -> None:
+    zero_shot = PRESETS["zero-shot"]
+    assert (zero_shot.context_space, zero_shot.resolution_names, zero_shot.source_sizes) == (
+        "fixed-entities", ("1",), (10,))  # fmt: skip
+    assert (zero_shot.context_draws, zero_shot.num_target, zero_shot.train.num_seeds) == (3, 5, 15)
+    assert zero_shot.all_variants() == ZERO_SHOT_LEVERS  # written canonical
+    levers = {v: zero_shot.train_config(v, "source") for v in ZERO_SHOT_LEVERS}
+    both = levers["AS+RS+GECO@successors,features=placed"]
+    assert (both.gnn_readout, both.gnn_features) == ("successors", "placed")
+    assert levers["AS+RS+GECO"].gnn_readout == "current"
+    assert PRESETS["zero-shot-observed"].context_space == "changing-entities"
+    worlds = PRESETS["zero-shot-worlds"]
+    assert (worlds.context_space, worlds.source_sizes, worlds.num_target) == (
+        "walls-entities", (200,), 20)  # fmt: skip
+    assert worlds.train.gnn_encode == "rows" and worlds.space_options == {"domain_map": "SMALL_MAP"}
+    assert get_preset("zero-shot", quick_run=True).context_draws == 3  # the quick form keeps them

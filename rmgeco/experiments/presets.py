@@ -59,6 +59,24 @@ FIG7_ABLATION = (
 sources trained twice as long (docs/experiments.md)."""
 
 
+ZERO_SHOT_LEVERS = (
+    "AS+RS",  # blind to the context: the baseline
+    "AS+RS+GECO",  # today's GECO (the paper's): the current state's embedding
+    "AS+RS+GECO,features=placed",  # what the embedding is made of: places, potentials, moves
+    "AS+RS+GECO@successors",  # the readout: the current state's successors, by the way they lie
+    "AS+RS+GECO@successors,features=placed",  # both
+)
+"""The zero-shot levers, each alone, then together (``docs/zero-shot.md``)."""
+_ZERO_SHOT = dataclasses.replace(
+    _FIG3, name="zero-shot", context_space="fixed-entities", resolutions=("1",),
+    source_sizes=(10,), num_target=5, context_draws=3, target_steps=10_000,
+    variants=ZERO_SHOT_LEVERS,
+)  # fmt: skip
+"""fig7's protocol (GN 4x4, the passenger's cell hidden, the 1x1 machine, 10 sources, 15
+seeds, 60,000 source steps) on 3 context draws of 5 unseen targets each; the targets' first
+10,000 steps (they are learnt from scratch in about that many)."""
+
+
 def _train(config: ExperimentConfig, **fields: Any) -> TrainConfig:
     """``config.train`` with these fields changed."""
     return dataclasses.replace(config.train, **fields)
@@ -114,6 +132,18 @@ PRESETS: dict[str, Study] = {
         variants=FIG7_ABLATION,
         train=_train(_FIG3, num_seeds=10, total_steps=120_000),
     ),
+    "zero-shot": _ZERO_SHOT,
+    "zero-shot-worlds": dataclasses.replace(
+        _ZERO_SHOT, name="zero-shot-worlds", context_space="walls-entities",
+        task_options=("domain_map=SMALL_MAP",), source_sizes=(200,), num_target=20,
+        context_draws=2, train=_train(_ZERO_SHOT, total_steps=100_000, eval_interval=5_000,
+                                      dense_eval_steps=0, late_eval_interval=None, eval_episodes=4,
+                                      gnn_encode="rows"),
+    ),  # fmt: skip
+    "zero-shot-observed": dataclasses.replace(
+        _ZERO_SHOT, name="zero-shot-observed", context_space="changing-entities",
+        variants=("AS+RS", "AS+RS+GECO@successors,features=placed"),
+    ),  # fmt: skip
     **{
         f"settings-{setting}": dataclasses.replace(
             _FIG3,
@@ -238,6 +268,13 @@ ABOUT: dict[str, tuple[str, str]] = {
     "office-objects": ("Office: t3 with its objects' cells drawn per context, DQN",
                        "not timed in full; 21 min with 5 seeds"),
     "smoke": ("seconds per run, for the tests: 2 seeds, 1,000 steps", "2.4 min, compiling"),
+    "zero-shot": ("GECO's zero-shot levers on fig7's protocol (passenger cell hidden, 1x1, 10 "
+                  "sources), 3 context draws of 5 unseen targets", "not timed yet"),
+    "zero-shot-worlds": ("zero-shot on many worlds: walls and hidden passenger cells drawn per "
+                         "context on the original's 5 x 5 map, 1x1, 200 sources, 2 draws of "
+                         "20 unseen targets", "not timed yet"),
+    "zero-shot-observed": ("zero-shot with the passenger's cell in the observation: what an "
+                           "observation gives", "not timed yet"),
     "craft-tasks": ("Craft: an unseen task of t1-t10 on map 1 as the target, DQN, GECO",
                     "4.9 min (2026-12-24)"),
     "craft-maps": ("Craft: t1 on an unseen published map as the target, DQN, GECO",

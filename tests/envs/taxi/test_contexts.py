@@ -229,3 +229,20 @@ def test_machines_differ_per_context_at_sector_size_1_and_not_for_the_whole_map(
         assert all(a != b for a, b in itertools.combinations(fine, 2))
         whole = sample(space, 4, 1, resolution=None).machines("source")
         assert all(m == whole[0] for m in whole) and whole[0].num_states == 3
+
+
+def test_walls_entities_draws_walls_and_hidden_pins_per_context() -> None:
+    worlds = sample("walls-entities", 30, 5, domain_map="SMALL_MAP")
+    contexts = (*worlds.source, *worlds.target)
+    assert len(set(keys(worlds, "source")) | set(keys(worlds, "target"))) == 35
+    walled = {json.dumps(c.description["domain_map"]) for c in contexts}
+    cells = {json.dumps(c.description["passenger_start_cells"]) for c in contexts}
+    assert len(walled) > 25 and len(cells) > 10  # both vary (5 x 5: 25 cells)
+    for context in contexts:
+        passenger = tuple(context.description["passenger_start_cells"][0])
+        assert np.asarray(context.params.passenger_start).tolist() == [list(passenger)]
+        table = move_table(context.params)
+        for cell in itertools.product(range(5), range(5)):
+            shortest_path(table, cell, passenger)  # connected: raises if unreachable
+    assert worlds.env().observation_meanings() == [
+        "taxi_row", "taxi_col", "taxi_is_dead", "passenger0_picked_up"]  # fmt: skip
