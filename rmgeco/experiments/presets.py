@@ -134,16 +134,29 @@ PRESETS: dict[str, Study] = {
     ),
     "zero-shot": _ZERO_SHOT,
     "zero-shot-worlds": dataclasses.replace(
-        _ZERO_SHOT, name="zero-shot-worlds", context_space="walls-entities",
-        task_options=("domain_map=SMALL_MAP",), source_sizes=(200,), num_target=20,
-        context_draws=2, train=_train(_ZERO_SHOT, total_steps=100_000, eval_interval=5_000,
-                                      dense_eval_steps=0, late_eval_interval=None, eval_episodes=4,
-                                      gnn_encode="rows"),
-    ),  # fmt: skip
+        _ZERO_SHOT,
+        name="zero-shot-worlds",
+        context_space="walls-entities",
+        task_options=("domain_map=SMALL_MAP",),
+        source_sizes=(200,),
+        num_target=20,
+        context_draws=2,
+        train=_train(
+            _ZERO_SHOT,
+            total_steps=100_000,
+            eval_interval=5_000,
+            dense_eval_steps=0,
+            late_eval_interval=None,
+            eval_episodes=4,
+            gnn_encode="rows",
+        ),
+    ),
     "zero-shot-observed": dataclasses.replace(
-        _ZERO_SHOT, name="zero-shot-observed", context_space="changing-entities",
+        _ZERO_SHOT,
+        name="zero-shot-observed",
+        context_space="changing-entities",
         variants=("AS+RS", "AS+RS+GECO@successors,features=placed"),
-    ),  # fmt: skip
+    ),
     **{
         f"settings-{setting}": dataclasses.replace(
             _FIG3,
@@ -269,12 +282,12 @@ ABOUT: dict[str, tuple[str, str]] = {
                        "not timed in full; 21 min with 5 seeds"),
     "smoke": ("seconds per run, for the tests: 2 seeds, 1,000 steps", "2.4 min, compiling"),
     "zero-shot": ("GECO's zero-shot levers on fig7's protocol (passenger cell hidden, 1x1, 10 "
-                  "sources), 3 context draws of 5 unseen targets", "not timed yet"),
+                  "sources), 3 context draws of 5 unseen targets", "26.8 min (2026-12-25)"),
     "zero-shot-worlds": ("zero-shot on many worlds: walls and hidden passenger cells drawn per "
                          "context on the original's 5 x 5 map, 1x1, 200 sources, 2 draws of "
-                         "20 unseen targets", "not timed yet"),
+                         "20 unseen targets", "not timed in full; one draw, 5 seeds: 28.3 min"),
     "zero-shot-observed": ("zero-shot with the passenger's cell in the observation: what an "
-                           "observation gives", "not timed yet"),
+                           "observation gives", "8.9 min (2026-12-25)"),
     "craft-tasks": ("Craft: an unseen task of t1-t10 on map 1 as the target, DQN, GECO",
                     "4.9 min (2026-12-24)"),
     "craft-maps": ("Craft: t1 on an unseen published map as the target, DQN, GECO",
