@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from rmgeco.experiments import metrics as m
-from rmgeco.experiments.analysis import METRICS, SOURCE_METRICS, Key
+from rmgeco.experiments.analysis import Key
 from rmgeco.experiments.claims import Scope, claim_rows, claims_markdown
 
 RESAMPLES = 10_000
@@ -135,6 +135,6 @@ def draws_markdown(
 
 
 __all__ = [
-    "METRICS", "SOURCE_METRICS", "ZERO_SHOT_FLOOR", "ZERO_SHOT_GOAL", "draws_markdown",
+    "ZERO_SHOT_FLOOR", "ZERO_SHOT_GOAL", "draws_markdown",
     "goal_word", "hierarchical_ci", "hierarchical_difference_ci", "stack_draws",
 ]  # fmt: skip

@@ -212,7 +212,8 @@ def test_bad_names_and_options_are_refused() -> None:
         sample("fixed-entities", passenger_start_cells=[(0, 0)])
     with pytest.raises(ValueError, match="option 'walls' is not allowed"):
         sample("obstacles", walls=3)
-    assert set(CONTEXT_SPACES) == {"obstacles", "fixed-entities", "changing-entities"}
+    assert set(CONTEXT_SPACES) == {"obstacles", "fixed-entities", "changing-entities",
+                                   "walls-entities"}  # fmt: skip
 
 
 def test_obstacle_pins_can_be_chosen_or_drawn() -> None:
