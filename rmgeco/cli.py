@@ -1,8 +1,9 @@
 """The ``rmgeco`` command: ``rmgeco play | train | reproduce | transfer | plot | latent |
-bench env|train|study | demo | rm show | contexts sample``."""
+bench env|train|study | demo | rm show | contexts sample | encoder pretrain|list``."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import signal
@@ -24,6 +25,7 @@ COMMANDS = {
     "demo": "a scripted episode on the paper's 4x4 map, printed with its return",
     "rm": "reward machines: `rmgeco rm show --setting gn --resolution 2 [--out rm.png]`",
     "contexts": "context sets: `rmgeco contexts sample --space obstacles --out contexts.json`",
+    "encoder": "pretrained GNN encoders: `rmgeco encoder pretrain --out enc.msgpack`, `list`",
 }
 
 
@@ -75,6 +77,11 @@ BENCH = {
 RM = {"show": "print a task's reward machine (edges, formulas, rewards, shaped rewards, "
               "potentials, the optimum) and draw it"}  # fmt: skip
 CONTEXTS = {"sample": "draw source and target contexts of a task and save them as JSON"}
+ENCODER = {
+    "pretrain": "pretrain a GNN encoder on many drawn machines (each state's potential and "
+    "best way out) and save it for --gnn-encoder",
+    "list": "the encoders shipped in the package, by name",
+}
 
 
 def _record_flag(args: list[str]) -> tuple[list[str], Path | None]:
@@ -225,6 +232,32 @@ def _contexts(args: list[str]) -> int:
     return 0
 
 
+def _encoder(args: list[str]) -> int:
+    usage = "usage: rmgeco encoder {pretrain,list} [options]"
+    if (status := _subcommand("encoder", args, ENCODER, usage)) is not None:
+        return status
+    from rmgeco.commands.encoder_cmd import EncoderPretrainConfig, describe, listing, run_pretrain
+    from rmgeco.core.registry import listing as task_listing
+
+    if args[0] == "list":
+        tyro.cli(NoOptions, args=args[1:], prog="rmgeco encoder list",
+                 description="The encoders shipped in the package (--gnn-encoder NAME).")  # fmt: skip
+        print(listing())
+        return 0
+    config = tyro.cli(
+        EncoderPretrainConfig, args=args[1:], prog="rmgeco encoder pretrain",
+        description="Pretrain a GNN encoder on drawn machines (docs/zero-shot.md) and save "
+        f"it; `rmgeco train --gnn-encoder FILE` starts GECO from it. {task_listing()}",
+    )  # fmt: skip
+    print(describe(run_pretrain(config), config.out))
+    return 0
+
+
+@dataclasses.dataclass(frozen=True)
+class NoOptions:
+    """A subcommand without options."""
+
+
 def _demo(args: list[str]) -> int:
     from rmgeco.commands.demo import DemoConfig, scripted_episode
 
@@ -254,6 +287,7 @@ def main(argv: list[str] | None = None) -> int:
         "demo": _demo,
         "rm": _rm,
         "contexts": _contexts,
+        "encoder": _encoder,
     }
     if command not in handlers:
         print(f"unknown command {command!r}\n{_usage()}", file=sys.stderr)

@@ -30,6 +30,12 @@ def test_a_variant_sets_its_train_fields() -> None:
     )
     assert config.train_config("AS+RS+GECO,depth=6", "source").gnn_depth == 6
     assert config.train_config("AS+RS+GECO", "source").gnn_depth == 3  # the study's
+    pretrained = parse_variant("AS+RS+GECOUPT@successors,encoder=taxi-ways,skip=residual")
+    assert pretrained.name == "AS+RS+GECOUPT@successors,skip=residual,encoder=taxi-ways"
+    assert pretrained.train_fields() == {
+        "abstract_state": True, "reward_shaping": True, "geco": True, "geco_frozen": True,
+        "gnn_readout": "successors", "gnn_skip": "residual", "gnn_encoder": "taxi-ways",
+    }  # fmt: skip
 
 
 def test_baselines_drop_geco_and_its_gnn() -> None:
@@ -55,6 +61,8 @@ def test_baselines_drop_geco_and_its_gnn() -> None:
         ("GECO,width=4", "option 'width=4'; allowed: layer=..., depth=..., hidden=..., heads=..."),
         ("GECO,depth", "option 'depth'; allowed"),
         ("GECO,depth=4,depth=5", "depth given twice"),
+        ("GECO,skip=dense", "skip 'dense'; allowed: none, residual"),
+        ("GECO,encoder=", "encoder=''; allowed: a shipped encoder's name or a file path"),
         ("AS+XYZ", "variant 'AS\\+XYZ': unknown modifications \\['XYZ'\\]"),
     ],
 )

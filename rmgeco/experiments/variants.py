@@ -5,7 +5,9 @@ A variant name is ``MODS[@READOUT][,KEY=VALUE]...``:
 - ``MODS``: modifications joined by ``+`` (:mod:`rmgeco.training.mods`), or ``plain``;
 - ``READOUT``: ``current``, ``mean`` or ``both`` (which RM-state embedding GECO appends);
 - ``KEY=VALUE``: the GNN of this variant, where it differs from the study's: ``layer``
-  (``gat``, ``gatv2``, ``gine``), ``depth``, ``hidden``, ``heads`` (positive integers).
+  (``gat``, ``gatv2``, ``gine``), ``depth``, ``hidden``, ``heads`` (positive integers),
+  ``features`` (the graph's columns), ``skip`` (``none``, ``residual``) and ``encoder`` (a
+  pretrained encoder: a shipped one's name or a file, ``rmgeco encoder pretrain``).
 
 ``AS+RS+GECO@mean`` is fig8's mean readout, ``AS+RS+GECO,depth=6,layer=gine`` a six-layer GINE.
 Names are canonical (modifications in their order, options in the order above), so two
@@ -19,15 +21,18 @@ from dataclasses import dataclass
 from typing import Any, get_args
 
 from rmgeco.training.mods import mod_fields, parse_mods
-from rmgeco.training.train_config import GNNLayer, GraphFeatures, Readout
+from rmgeco.training.train_config import GNNLayer, GNNSkip, GraphFeatures, Readout
 
 READOUTS: tuple[str, ...] = get_args(Readout)
 LAYERS: tuple[str, ...] = get_args(GNNLayer)
 FEATURES: tuple[str, ...] = get_args(GraphFeatures)
+SKIPS: tuple[str, ...] = get_args(GNNSkip)
 OPTION_FIELDS = {"layer": "gnn_layer", "depth": "gnn_depth", "hidden": "gnn_hidden",
-                 "heads": "gnn_heads", "features": "gnn_features"}  # fmt: skip
-CHOICES = {"layer": LAYERS, "features": FEATURES}
-"""The options that take a name, and the names allowed; the others take a positive int."""
+                 "heads": "gnn_heads", "features": "gnn_features", "skip": "gnn_skip",
+                 "encoder": "gnn_encoder"}  # fmt: skip
+CHOICES = {"layer": LAYERS, "features": FEATURES, "skip": SKIPS}
+"""The options that take a name, and the names allowed; ``encoder`` takes a name or a path,
+the others a positive int."""
 """Option key -> the TrainConfig field it sets."""
 
 
@@ -42,6 +47,8 @@ class Variant:
     hidden: int | None = None
     heads: int | None = None
     features: str | None = None
+    skip: str | None = None
+    encoder: str | None = None
 
     @property
     def options(self) -> dict[str, Any]:
@@ -107,6 +114,11 @@ def parse_variant(text: str) -> Variant:
 
 
 def _option_value(text: str, key: str, value: str) -> str | int:
+    if key == "encoder":
+        if not value or any(c in value for c in "@+=") or value != value.strip():
+            raise ValueError(f"variant {text!r}: encoder={value!r}; allowed: a shipped "
+                             "encoder's name or a file path without '@', '+', '=' or ','")  # fmt: skip
+        return value
     if key in CHOICES:
         if value not in CHOICES[key]:
             raise ValueError(f"variant {text!r}: {key} {value!r}; allowed: "

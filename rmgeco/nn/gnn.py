@@ -51,6 +51,7 @@ AnyGraph = RMGraph | DenseGraph
 LAYERS = ("gat", "gatv2", "gine")
 EDGE_FEATURES_IN = ("first", "all", "none")
 DROPOUT_IMPLS = ("threefry", "hash")
+SKIPS = ("none", "residual")
 _glorot = nn.initializers.glorot_uniform()
 
 
@@ -224,6 +225,11 @@ class RMEncoder(nn.Module):
     ``"dense"`` (pass a :class:`rmgeco.nn.dense_edges.DenseGraph` inside ``jit``).
     ``dropout_impl``: ``"threefry"`` (``nn.Dropout``) or ``"hash"``
     (:class:`rmgeco.nn.dropout.HashDropout`: the same distribution, far cheaper on CPU).
+    ``skip``: ``"none"`` (the paper's), or ``"residual"``: a layer whose output is as wide
+    as its input reads its input layer-normalised and adds its output (after the dropout
+    and activation) to it, ``x + f(LayerNorm(x))`` (pre-norm, as in Transformers: without
+    the norm, GINE's sums grow several-fold a layer), so a stack as deep as the machine's
+    diameter carries the first layers' features through.
     """
 
     layer: str = "gat"
@@ -237,6 +243,7 @@ class RMEncoder(nn.Module):
     edge_features_in: str = "first"
     backend: str = "segment"
     dropout_impl: str = "threefry"
+    skip: str = "none"
 
     @property
     def widths(self) -> tuple[int, ...]:
@@ -259,8 +266,12 @@ class RMEncoder(nn.Module):
         check_choice("edge_features_in", self.edge_features_in, EDGE_FEATURES_IN)
         check_choice("backend", self.backend, BACKENDS)
         check_choice("dropout_impl", self.dropout_impl, DROPOUT_IMPLS)
+        check_choice("skip", self.skip, SKIPS)
         last = self.depth - 1
         self.layers = [self._make_layer(width, i == last) for i, width in enumerate(self.widths)]
+        if self.skip == "residual":  # one norm per layer that can add to its input
+            self.norms = [nn.LayerNorm(name=f"norm_{i}") for i in range(1, self.depth)
+                          if self.widths[i - 1] == self.widths[i]]  # fmt: skip
         drop = HashDropout if self.dropout_impl == "hash" else nn.Dropout
         self.between = drop(self.dropout)
 
@@ -278,14 +289,18 @@ class RMEncoder(nn.Module):
             edges = edges.with_self_loops()
         real = edges.node_mask[..., None]
         x = jnp.asarray(graph.node_features, jnp.float32)
+        norms = iter(self.norms if self.skip == "residual" else [])
         for i, layer in enumerate(self.layers):
             with_features = self.edge_features_in == "all" or (
                 self.edge_features_in == "first" and i == 0
             )
-            x = layer(x, edges if with_features else edges.without_features(), deterministic)
+            residual = self.skip == "residual" and i > 0 and self.widths[i - 1] == self.widths[i]
+            layer_in = next(norms)(x) if residual else x
+            out = layer(layer_in, edges if with_features else edges.without_features(),
+                        deterministic)  # fmt: skip
             if i < self.depth - 1:
-                x = self.activation(self.between(x, deterministic=deterministic))
-            x = jnp.where(real, x, 0.0)
+                out = self.activation(self.between(out, deterministic=deterministic))
+            x = jnp.where(real, x + out if residual else out, 0.0)
         return x
 
     def __call__(

@@ -32,7 +32,12 @@ needs to know which way a state lies, not only how far), four node columns follo
 ``has_place``, ``place_row``, ``place_col`` (0 without a place) and ``potential`` (phi, the
 shaping potential: the discounted distance to the goal under the machine), and two edge
 columns: ``move_row``, ``move_col`` (the target's place minus the source's; 0 where either
-has none). :func:`successor_weights` sorts each state's successors by the way they lie
+has none). :func:`alphabet_free` keeps, of a placed graph, the columns that name no
+proposition and compute nothing from the machine (nodes: ``is_initial``, ``is_terminal``,
+``has_place``, ``place_row``, ``place_col``; edges: ``reward``, ``is_self_loop``,
+``move_row``, ``move_col``): machines of any alphabet then have the same columns, so one
+pretrained encoder reads them all, and it must find each state's way to the goal by passing
+messages. :func:`successor_weights` sorts each state's successors by the way they lie
 (:data:`SUCCESSOR_SLOTS`), for the ``successors`` readout (:mod:`rmgeco.nn.readout`).
 """
 
@@ -189,6 +194,23 @@ def _move(places: np.ndarray, u: int, v: int) -> np.ndarray:
     if places[u, 0] and places[v, 0]:
         return places[v, 1:] - places[u, 1:]
     return np.zeros(2, dtype=np.float32)
+
+
+ALPHABET_FREE_NODE_COLUMNS = ("is_initial", "is_terminal", *PLACED_NODE_COLUMNS[:3])
+ALPHABET_FREE_EDGE_COLUMNS = ("reward", "is_self_loop", *PLACED_EDGE_COLUMNS)
+
+
+def alphabet_free(graph: RMGraph) -> RMGraph:
+    """The columns of a placed graph (``to_graph(placed=True)``, batched or not) that do not
+    depend on the alphabet or on the potentials (module docstring)."""
+    nodes, edges = graph.node_features, graph.edge_features
+    literals = nodes.shape[-1] - 2 - len(PLACED_NODE_COLUMNS)
+    if literals < 0 or edges.shape[-1] != 3 + literals + len(PLACED_EDGE_COLUMNS):
+        raise ValueError("alphabet_free needs a placed graph (to_graph(..., placed=True)); "
+                         f"got {nodes.shape[-1]} node and {edges.shape[-1]} edge columns")  # fmt: skip
+    node_cols = [NODE_IS_INITIAL, NODE_IS_TERMINAL, *range(2 + literals, 5 + literals)]
+    edge_cols = [EDGE_REWARD, 2 + literals, 3 + literals, 4 + literals]
+    return replace(graph, node_features=nodes[..., node_cols], edge_features=edges[..., edge_cols])
 
 
 def has_places(rm: RewardMachine) -> bool:

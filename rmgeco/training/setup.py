@@ -37,6 +37,7 @@ from rmgeco.rm.graph import (
     EDGE_SHAPED_REWARD,
     NODE_PROPOSITIONS,
     RMGraph,
+    alphabet_free,
     has_places,
     stack_graphs,
     successor_weights,
@@ -45,7 +46,7 @@ from rmgeco.rm.graph import (
 from rmgeco.rm.machine import RewardMachine
 from rmgeco.rm.shaping import potentials
 from rmgeco.training.seeds import run_seeds
-from rmgeco.training.train_config import TrainConfig
+from rmgeco.training.train_config import GraphFeatures, TrainConfig
 
 
 class ContextArrays(struct.PyTreeNode):
@@ -115,10 +116,18 @@ class Setup:
 MachineSet = tuple[Sequence[RewardMachine], Any]
 
 
-def _graph(config: TrainConfig, machine: RewardMachine, alphabet: tuple[str, ...]) -> RMGraph:
-    placed = config.gnn_features == "placed"
-    graph = to_graph(machine, config.shaping_gamma, propositions=alphabet, placed=placed)
-    if config.gnn_features in ("all", "placed"):
+def machine_graph(
+    machine: RewardMachine, features: GraphFeatures = "all", gamma: float = 0.9,
+    alphabet: tuple[str, ...] | None = None,
+) -> RMGraph:  # fmt: skip
+    """The graph the GNN reads of ``machine``, with the columns ``features`` names
+    (``TrainConfig.gnn_features``); ``alphabet`` fixes the literal columns (default: the
+    machine's own propositions) and ``gamma`` is the shaping discount."""
+    placed = features in ("placed", "places")
+    graph = to_graph(machine, gamma, propositions=alphabet, placed=placed)
+    if features == "places":
+        return alphabet_free(graph)
+    if features in ("all", "placed"):
         return graph
     # The paper's graph: node features = the state's propositions, edge feature = the
     # shaped RM reward alone.
@@ -167,12 +176,15 @@ def _graphs(
     if any(m.propositions != alphabet for m in machines):
         raise ValueError("every reward machine of a run needs the same propositions")
     check_places(config, machines)
-    return {name: [_graph(config, m, alphabet) for m in ms] for name, ms in sets.items()}
+    return {name: [machine_graph(m, config.gnn_features, config.shaping_gamma, alphabet)
+                   for m in ms] for name, ms in sets.items()}  # fmt: skip
 
 
 def check_places(config: TrainConfig, machines: Sequence[RewardMachine]) -> None:
     """ValueError where a GECO option reads states' places and a machine has none."""
-    wanted = [f"--gnn-features {config.gnn_features}"] * (config.gnn_features == "placed")
+    wanted = [f"--gnn-features {config.gnn_features}"] * (
+        config.gnn_features in ("placed", "places")
+    )
     wanted += [f"--gnn-readout {config.gnn_readout}"] * (config.gnn_readout == "successors")
     if config.geco and wanted and not all(has_places(m) for m in machines):
         raise ValueError(f"{' and '.join(wanted)} read where machine states lie on the map "
@@ -303,7 +315,7 @@ def make_encoder(config: TrainConfig) -> RMEncoder | None:
     return RMEncoder(
         layer=config.gnn_layer, depth=config.gnn_depth, hidden=config.gnn_hidden,
         heads=config.gnn_heads, dropout=config.gnn_dropout, readout=config.gnn_readout,
-        backend=config.gnn_backend, dropout_impl=config.gnn_dropout_impl,
+        backend=config.gnn_backend, dropout_impl=config.gnn_dropout_impl, skip=config.gnn_skip,
     )  # fmt: skip
 
 

@@ -45,6 +45,7 @@ from rmgeco.training.episodes import (
     take,
     task_reward_of,
 )
+from rmgeco.training.pretrained import pretrained_params
 from rmgeco.training.recent import RecentEpisodes
 from rmgeco.training.seeds import pad_seeds, run_seeds, seed_keys, seed_parallel
 from rmgeco.training.setup import (
@@ -336,7 +337,11 @@ class Trainer:
 
     def init(self, keys: jax.Array, embed_params: Any = None) -> TrainState:
         """Fresh runs, one per key, padded to ``num_run_seeds`` (:func:`pad_seeds`);
-        ``embed_params`` (shared) seeds the GNN, e.g. pretrained."""
+        ``embed_params`` (shared) seeds the GNN; by default the config's pretrained encoder
+        (``gnn_encoder``), if any, else a fresh initialisation per seed."""
+        if embed_params is None:
+            embed_params = pretrained_params(self.setup.config, self.setup.encoder,
+                                             self.contexts.graphs)  # fmt: skip
         return self._init(self.contexts, pad_seeds(keys, self.num_run_seeds), embed_params)
 
     def compile_chunk(self, state: TrainState) -> Callable[[TrainState], Any]:

@@ -30,7 +30,8 @@ from rmgeco.config_json import config_fields
 from rmgeco.field_checks import check_fields
 
 AbstractStateKind = Literal["labels", "rm_state", "machine_state"]
-GraphFeatures = Literal["all", "paper", "placed"]
+GraphFeatures = Literal["all", "paper", "placed", "places"]
+GNNSkip = Literal["none", "residual"]
 Readout = Literal["current", "mean", "both", "successors"]
 GNNLayer = Literal["gat", "gatv2", "gine"]
 GNNBackend = Literal["dense", "segment", "incidence"]
@@ -78,6 +79,9 @@ class TrainConfig:
     """Width of every GNN layer (the embedding size with the 'current' readout)."""
     gnn_heads: int = 1
     """Attention heads of the GAT layers."""
+    gnn_skip: GNNSkip = "none"
+    """'residual': every GNN layer adds its output to its input where the widths match
+    (x + layer(x)), so a deep GNN, as deep as the machine's diameter, keeps its features."""
     gnn_readout: Readout = "current"
     """GNN readout: the current RM state's node, the mean of all nodes, both, or
     'successors' (the current node, then the mean of its successors that lie up, down, left,
@@ -97,7 +101,14 @@ class TrainConfig:
     gnn_features: GraphFeatures = "all"
     """Graph features: 'all' (rmgeco.rm.graph's columns), 'paper' (labels; shaped reward) or
     'placed' (all, with each state's place and potential and each edge's move: machines
-    whose states have places, Multi-Taxi's)."""
+    whose states have places, Multi-Taxi's) or 'places' (no proposition columns and no
+    potential: the states' places and the edges' rewards and moves, the same columns for
+    any alphabet, what a pretrained encoder reads)."""
+    gnn_encoder: str | None = None
+    """A pretrained encoder (``rmgeco encoder pretrain``): a file, or the name of one shipped
+    in the package (``rmgeco encoder list``); the GNN starts from its weights, fine-tuned
+    (GECO) or kept fixed (GECOUPT). Its layer, depth, hidden, heads, skip and features must
+    be this run's. None: the GNN starts from a random initialisation."""
     context_order: ContextOrder = "uniform"
     """Training contexts per episode: drawn 'uniform'ly (the paper's Algorithm 1) or in turn,
     'round_robin' (the reward-machine literature's multi-task protocol)."""
