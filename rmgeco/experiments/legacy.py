@@ -38,10 +38,11 @@ def flat_form(config: ExperimentConfig) -> dict[str, Any] | None:
     )  # fmt: skip
     if preset is None or train != old_train:
         return None
-    if config.task_options or config.context_draws != 1:  # the old form had neither
-        return None
+    if config.task_options or config.context_draws != 1 or config.eval_sources is not None:
+        return None  # the old form had none of them
     data = {f.name: getattr(config, f.name) for f in dataclasses.fields(config)}
     del data["train"], data["task_options"], data["resolutions"], data["context_draws"]
+    del data["eval_sources"]
     data |= {"context_space": config.space_name, "sector_sizes": config.resolution_names}
     data |= {
         "seeds": train.num_seeds, "seed": train.seed, "source_steps": train.total_steps,

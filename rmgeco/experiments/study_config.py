@@ -70,6 +70,11 @@ class ExperimentConfig:
     """Context draws the study runs on: one study per seed ``context_seed``,
     ``context_seed + 1``, ... (each in its own folder, ``draw-<seed>``), summarised together
     with CIs from a hierarchical bootstrap over draws, then seeds (``docs/metrics.md``)."""
+    eval_sources: int | None = None
+    """Evaluate the source contexts, in every phase, on the first this many of them (the
+    draw is random, so they are a random sample: the source curve and the targets' view of
+    the sources from far fewer episodes, with hundreds of sources); None: all of them.
+    Training always uses every source."""
     target_steps: int = 50_000
     """Environment steps per seed on the target (transfer and scratch); the source runs'
     are --total-steps."""
@@ -99,6 +104,11 @@ class ExperimentConfig:
         for name in ("num_target", "target_steps", "jumpstart_evals", "context_draws"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name}={getattr(self, name)}: must be at least 1")
+        if self.eval_sources is not None and (
+            not isinstance(self.eval_sources, int) or self.eval_sources < 1
+        ):
+            raise ValueError(f"eval_sources={self.eval_sources!r}: None (every source context) "
+                             "or a number of them, at least 1")  # fmt: skip
         if self.target_steps % self.train.eval_interval:
             raise ValueError(f"target_steps={self.target_steps} must be a multiple of "
                              f"eval_interval={self.train.eval_interval}")  # fmt: skip

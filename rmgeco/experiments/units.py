@@ -107,6 +107,14 @@ def _eval_sets(contexts: ContextSet) -> tuple[str, ...]:
     return ("source", "target") if contexts.target else ("source",)
 
 
+def _eval_limits(config: ExperimentConfig, unit: Unit) -> dict[str, int]:
+    """How many of the study's source contexts a unit evaluates (``eval_sources``): its
+    "source" set in the source phase, its "target" set (the sources, swapped) after it."""
+    if config.eval_sources is None:
+        return {}
+    return {"source" if unit.phase == "source" else "target": config.eval_sources}
+
+
 def check_units(config: ExperimentConfig, units: Sequence[Unit]) -> None:
     """Set up the first unit of each variant and phase (nothing runs or compiles): what
     does not fit (an encoder and the task's observation, an algorithm and a modification)
@@ -117,7 +125,7 @@ def check_units(config: ExperimentConfig, units: Sequence[Unit]) -> None:
             seen.add((unit.variant, unit.phase))
             contexts = unit_contexts(config, unit)
             make_setup(config.train_config(unit.variant, unit.phase), contexts,
-                       _eval_sets(contexts))  # fmt: skip
+                       _eval_sets(contexts), eval_limits=_eval_limits(config, unit))  # fmt: skip
 
 
 def study_shapes(config: ExperimentConfig, units: Sequence[Unit]) -> dict[str, Shapes]:
@@ -142,7 +150,8 @@ def _runner(
 ) -> tuple[Runner, Any]:  # fmt: skip
     """The unit's runner, with programs of earlier units where they fit (``programs``)."""
     train_config = config.train_config(unit.variant, unit.phase)
-    setup, arrays, eval_sets = make_setup(train_config, contexts, _eval_sets(contexts), shapes)
+    setup, arrays, eval_sets = make_setup(train_config, contexts, _eval_sets(contexts), shapes,
+                                          _eval_limits(config, unit))  # fmt: skip
     if programs is None:
         return Runner(setup, arrays, eval_sets), train_config
     return programs.runner(setup, arrays, eval_sets, unit.resolution), train_config

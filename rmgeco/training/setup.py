@@ -319,17 +319,31 @@ def make_encoder(config: TrainConfig) -> RMEncoder | None:
     )  # fmt: skip
 
 
+def _first(machine_set: MachineSet, count: int) -> MachineSet:
+    """The first ``count`` contexts of a (machines, batched params) set."""
+    machines, params = machine_set
+    return machines[:count], jax.tree.map(lambda leaf: leaf[:count], params)
+
+
 def make_setup(
     config: TrainConfig,
     contexts: ContextSet,
     eval_sets: Sequence[str] = ("source", "target"),
     shapes: Shapes | None = None,
+    eval_limits: Mapping[str, int] | None = None,
 ) -> tuple[Setup, ContextArrays, dict[str, ContextArrays]]:
     """The setup of a run on ``contexts``'s source set, with the named sets (those that
     have contexts) to evaluate on: ``(setup, training arrays, evaluation arrays by name)``;
-    padded towards ``shapes`` (a study's, :meth:`Shapes.within`) where given."""
+    padded towards ``shapes`` (a study's, :meth:`Shapes.within`) where given.
+    ``eval_limits`` evaluates a named set on its first so many contexts only."""
     names = [n for n in eval_sets if contexts.contexts(n)]  # type: ignore[arg-type]
-    sets = {n: (contexts.machines(n), contexts.params(n)) for n in {"source", *names}}  # type: ignore[arg-type]
+    sets: dict[str, MachineSet] = {n: (contexts.machines(n), contexts.params(n))  # type: ignore[arg-type]
+                                   for n in {"source", *names}}  # fmt: skip
+    evaluated = {n: n for n in names}
+    for n, limit in (eval_limits or {}).items():
+        if n in names and limit < len(sets[n][0]):
+            evaluated[n] = f"{n} (first {limit})"
+            sets[evaluated[n]] = _first(sets[n], limit)
     task = contexts.task
     check_contexts(task, [*contexts.source, *contexts.target])
     check_observations(config, task)
@@ -344,7 +358,7 @@ def make_setup(
     num_machine_states = machine_state_index(source_machines, source_machines, num_rm_states)[1]
     spec = NetworkSpec(
         num_actions=task.env.num_actions,
-        num_contexts=sum(a.num_contexts for a in arrays.values()),
+        num_contexts=sum(a.num_contexts for n, a in arrays.items() if n in ("source", *names)),
         num_rm_states=num_rm_states,
         num_rm_edges=int(arrays["source"].rm.target.shape[-1]),
         observation_sizes=getattr(task.env, "observation_sizes", None),
@@ -356,7 +370,7 @@ def make_setup(
         encoder=make_encoder(config), num_rm_states=num_rm_states,
         num_machine_states=num_machine_states,
     )  # fmt: skip
-    return setup, arrays["source"], {n: arrays[n] for n in names}
+    return setup, arrays["source"], {n: arrays[evaluated[n]] for n in names}
 
 
 def make_grouped_setup(
