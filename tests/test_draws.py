@@ -101,4 +101,5 @@ def test_the_zero_shot_presets_are_fig7_s_protocol_on_several_draws() -> None:
     assert (worlds.context_space, worlds.source_sizes, worlds.num_target) == (
         "walls-entities", (200,), 20)  # fmt: skip
     assert worlds.train.gnn_encode == "rows" and worlds.space_options == {"domain_map": "SMALL_MAP"}
+    assert worlds.eval_sources == 20 and PRESETS["zero-shot"].eval_sources is None
     assert get_preset("zero-shot", quick_run=True).context_draws == 3  # the quick form keeps them

@@ -25,8 +25,9 @@ from rmgeco.nn.pretrain import PretrainOptions, pretrain
 from rmgeco.rm.graph import has_places
 from rmgeco.rm.machine import RewardMachine
 from rmgeco.rm.ways import way_targets
+from rmgeco.training.pretrained import encoder_architecture
 from rmgeco.training.setup import machine_graph
-from rmgeco.training.train_config import GNNLayer, GNNSkip, GraphFeatures
+from rmgeco.training.train_config import GNNLayer, GNNSkip, GraphFeatures, TrainConfig
 
 FEATURES: GraphFeatures = "places"
 """The only graph columns an encoder is pretrained on: they name no proposition, so one
@@ -129,12 +130,10 @@ def run_pretrain(config: EncoderPretrainConfig) -> dict[str, Any]:
               f"{parts['way_accuracy']:.1%}", file=sys.stderr, flush=True)  # fmt: skip
 
     params, scores = pretrain(encoder_of(config), graphs, targets, options, progress)
-    architecture = {
-        "layer": config.gnn_layer, "depth": config.gnn_depth, "hidden": config.gnn_hidden,
-        "heads": config.gnn_heads, "skip": config.gnn_skip, "features": FEATURES,
-        "node_columns": int(graphs[0].node_features.shape[-1]),
-        "edge_columns": int(graphs[0].edge_features.shape[-1]),
-    }  # fmt: skip
+    run = TrainConfig(geco=True, gnn_layer=config.gnn_layer, gnn_depth=config.gnn_depth,
+                      gnn_hidden=config.gnn_hidden, gnn_heads=config.gnn_heads,
+                      gnn_skip=config.gnn_skip, gnn_features=FEATURES)  # fmt: skip
+    architecture = encoder_architecture(run, graphs[0])  # what a run that loads it must be
     report = {
         "options": {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(config).items()},
         "machines": len(machines), "held_out": scores, "gnn_dropout": config.gnn_dropout,

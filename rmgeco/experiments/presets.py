@@ -141,6 +141,7 @@ PRESETS: dict[str, Study] = {
         source_sizes=(200,),
         num_target=20,
         context_draws=2,
+        eval_sources=20,  # 20 of the 200 sources: evaluating all of them took most of the time
         train=_train(
             _ZERO_SHOT,
             total_steps=100_000,

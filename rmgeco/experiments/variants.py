@@ -30,10 +30,10 @@ SKIPS: tuple[str, ...] = get_args(GNNSkip)
 OPTION_FIELDS = {"layer": "gnn_layer", "depth": "gnn_depth", "hidden": "gnn_hidden",
                  "heads": "gnn_heads", "features": "gnn_features", "skip": "gnn_skip",
                  "encoder": "gnn_encoder"}  # fmt: skip
+"""Option key -> the TrainConfig field it sets."""
 CHOICES = {"layer": LAYERS, "features": FEATURES, "skip": SKIPS}
 """The options that take a name, and the names allowed; ``encoder`` takes a name or a path,
 the others a positive int."""
-"""Option key -> the TrainConfig field it sets."""
 
 
 @dataclass(frozen=True)
