@@ -246,7 +246,7 @@ def _encoder(args: list[str]) -> int:
         return 0
     config = tyro.cli(
         EncoderPretrainConfig, args=args[1:], prog="rmgeco encoder pretrain",
-        description="Pretrain a GNN encoder on drawn machines (docs/zero-shot.md) and save "
+        description="Pretrain a GNN encoder on drawn machines (docs/gnn.md) and save "
         f"it; `rmgeco train --gnn-encoder FILE` starts GECO from it. {task_listing()}",
     )  # fmt: skip
     print(describe(run_pretrain(config), config.out))

@@ -146,8 +146,10 @@ def run_pretrain(config: EncoderPretrainConfig) -> dict[str, Any]:
 def describe(report: dict[str, Any], out: Path) -> str:
     """The lines ``pretrain`` prints at the end."""
     held = report["held_out"]
+    count = held["held_out_machines"]
+    which = f"{count} held-out machines" if count else "the training machines (none held out)"
     return (f"{report['machines']} machines, {report['seconds']} s -> {out}\n"
-            f"held-out machines: potential loss {held['potential_loss']:.4f}, best way picked "
+            f"{which}: potential loss {held['potential_loss']:.4f}, best way picked "
             f"{held['way_accuracy']:.1%} of states")  # fmt: skip
 
 

@@ -140,7 +140,8 @@ def pretrain(
     options: PretrainOptions = PretrainOptions(), progress: Progress | None = None,
 ) -> tuple[Any, dict[str, float]]:  # fmt: skip
     """Pretrain ``encoder`` on the graphs: ``(the encoder's variables, scores)``; the scores
-    are the held-out losses and way accuracy (the training ones when nothing is held out)."""
+    are the held-out losses and way accuracy (the training ones when nothing is held out)
+    and ``held_out_machines``, how many were held out."""
     if len(graphs) != len(targets) or not graphs:
         raise ValueError(f"pretrain needs one target per graph; got {len(graphs)} graphs and "
                          f"{len(targets)} targets")  # fmt: skip
@@ -182,4 +183,4 @@ def pretrain(
     scored = held if held.size else train
     scores = {k: float(v) for k, v in jax.jit(losses, static_argnums=0)(model, variables,
                                                                         scored, None).items()}  # fmt: skip
-    return {"params": variables["params"]["encoder"]}, scores
+    return {"params": variables["params"]["encoder"]}, scores | {"held_out_machines": held.size}

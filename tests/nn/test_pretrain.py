@@ -174,7 +174,7 @@ def test_the_pretrain_command_draws_trains_and_saves(tmp_path, capsys) -> None:
                    "--held-out", "0.25"])  # fmt: skip
     assert status == 0
     printed = capsys.readouterr()
-    assert "8 machines" in printed.out and "held-out machines" in printed.out
+    assert "8 machines" in printed.out and "2 held-out machines" in printed.out
     assert "step 3/3" in printed.err
     file = load(str(out))
     assert file.architecture["depth"] == 2 and file.architecture["features"] == "places"
