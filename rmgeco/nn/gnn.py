@@ -229,7 +229,10 @@ class RMEncoder(nn.Module):
     as its input reads its input layer-normalised and adds its output (after the dropout
     and activation) to it, ``x + f(LayerNorm(x))`` (pre-norm, as in Transformers: without
     the norm, GINE's sums grow several-fold a layer), so a stack as deep as the machine's
-    diameter carries the first layers' features through.
+    diameter carries the first layers' features through; the output is layer-normalised
+    too (``norm_out``: the residual sum's scale grows with depth, 8 GINE layers gave node
+    embeddings of norm 40-80 against 1.3-1.5 for the paper's 3 GAT layers, and DQN then
+    learnt nothing).
     """
 
     layer: str = "gat"
@@ -272,6 +275,7 @@ class RMEncoder(nn.Module):
         if self.skip == "residual":  # one norm per layer that can add to its input
             self.norms = [nn.LayerNorm(name=f"norm_{i}") for i in range(1, self.depth)
                           if self.widths[i - 1] == self.widths[i]]  # fmt: skip
+            self.norm_out = nn.LayerNorm(name="norm_out")
         drop = HashDropout if self.dropout_impl == "hash" else nn.Dropout
         self.between = drop(self.dropout)
 
@@ -301,6 +305,8 @@ class RMEncoder(nn.Module):
             if i < self.depth - 1:
                 out = self.activation(self.between(out, deterministic=deterministic))
             x = jnp.where(real, x + out if residual else out, 0.0)
+        if self.skip == "residual":
+            x = jnp.where(real, self.norm_out(x), 0.0)
         return x
 
     def __call__(

@@ -74,8 +74,10 @@ def test_residual_layers_add_their_output_to_their_input() -> None:
     second = layer.apply({"params": variables["params"]["layers_1"]}, normed,
                          edges.without_features())  # fmt: skip
     got = encoder.apply(variables, graph, method="encode_nodes")
-    np.testing.assert_allclose(got, first + second, rtol=1e-5, atol=1e-6)  # 5 -> 8: no skip first
-    assert set(variables["params"]) == {"layers_0", "layers_1", "norm_1"}
+    total = first + second  # 5 -> 8 wide: no skip at the first layer; then normalised
+    mean, var = total.mean(-1, keepdims=True), total.var(-1, keepdims=True)
+    np.testing.assert_allclose(got, (total - mean) / jnp.sqrt(var + 1e-6), rtol=1e-4, atol=1e-5)
+    assert set(variables["params"]) == {"layers_0", "layers_1", "norm_1", "norm_out"}
     plain = dataclasses.replace(encoder, skip="none")
     assert set(plain.init(jax.random.key(0), graph, method="encode_nodes")["params"]) == {
         "layers_0", "layers_1"}  # fmt: skip
