@@ -102,4 +102,8 @@ def test_the_zero_shot_presets_are_fig7_s_protocol_on_several_draws() -> None:
         "walls-entities", (200,), 20)  # fmt: skip
     assert worlds.train.gnn_encode == "rows" and worlds.space_options == {"domain_map": "SMALL_MAP"}
     assert worlds.eval_sources == 20 and PRESETS["zero-shot"].eval_sources is None
+    assert (
+        worlds.train.num_seeds == 5
+        and worlds.variants[-1] == "AS+RS+GECO@successors,features=placed"
+    )
     assert get_preset("zero-shot", quick_run=True).context_draws == 3  # the quick form keeps them

@@ -142,8 +142,12 @@ PRESETS: dict[str, Study] = {
         num_target=20,
         context_draws=2,
         eval_sources=20,  # 20 of the 200 sources: evaluating all of them took most of the time
+        # Each lever alone was measured on its first draw (docs/zero-shot.md); the preset
+        # sets the recommended one against the baseline and the paper's GECO, 5 seeds a draw.
+        variants=("AS+RS", "AS+RS+GECO", "AS+RS+GECO@successors,features=placed"),
         train=_train(
             _ZERO_SHOT,
+            num_seeds=5,
             total_steps=100_000,
             eval_interval=5_000,
             dense_eval_steps=0,
