@@ -290,8 +290,7 @@ ABOUT: dict[str, tuple[str, str]] = {
                   "sources), 3 context draws of 5 unseen targets", "26.8 min (2026-12-25)"),
     "zero-shot-worlds": ("zero-shot on many worlds: walls and hidden passenger cells drawn per "
                          "context on the original's 5 x 5 map, 1x1, 200 sources, 2 draws of "
-                         "20 unseen targets", "not timed in full; one draw, 5 seeds, every source "
-                         "evaluated (before eval_sources=20): 28.3 min"),
+                         "20 unseen targets", "27.8 min (2026-12-25)"),
     "zero-shot-observed": ("zero-shot with the passenger's cell in the observation: what an "
                            "observation gives", "8.9 min (2026-12-25)"),
     "craft-tasks": ("Craft: an unseen task of t1-t10 on map 1 as the target, DQN, GECO",
