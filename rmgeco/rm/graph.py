@@ -196,10 +196,6 @@ def _move(places: np.ndarray, u: int, v: int) -> np.ndarray:
     return np.zeros(2, dtype=np.float32)
 
 
-ALPHABET_FREE_NODE_COLUMNS = ("is_initial", "is_terminal", *PLACED_NODE_COLUMNS[:3])
-ALPHABET_FREE_EDGE_COLUMNS = ("reward", "is_self_loop", *PLACED_EDGE_COLUMNS)
-
-
 def alphabet_free(graph: RMGraph) -> RMGraph:
     """The columns of a placed graph (``to_graph(placed=True)``, batched or not) that do not
     depend on the alphabet or on the potentials (module docstring)."""
