@@ -176,3 +176,24 @@ def test_every_hyperparameter_is_a_flag_of_train_and_the_studies(
         assert hidden not in shown, hidden
     assert main(["train", "--algo", "sarsa"]) == 2
     assert "--algo 'sarsa'; allowed: dqn, dqn-paper" in capsys.readouterr().err
+
+
+def test_algo_swap_takes_the_command_lines_variants() -> None:
+    # office-single's own variants include HRM, which a one-hot DQN cannot take: the variants
+    # given with --algo replace them before the study is checked.
+    from rmgeco.algorithms.dqn import GRID
+    from rmgeco.commands.algo_flag import parse_command, selector
+    from rmgeco.commands.experiment_cmd import StudyCommand
+    from rmgeco.experiments.presets import get_preset
+
+    preset = get_preset("office-single")
+    args = ["--algo", "dqn-grid", "--variants", "AS", "AS+CRM"]
+    variants = selector(args, "--variants", many=True)
+    assert variants == ["AS", "AS+CRM"]
+    study = parse_command(
+        StudyCommand, lambda algo: StudyCommand(preset).with_algo(algo, variants), args,
+        prog="s", description="",
+    ).study  # fmt: skip
+    assert study.variants == ("AS", "AS+CRM") and study.train.algo == GRID
+    with pytest.raises(ValueError, match="deep HRM's option network is a dueling MLP"):
+        StudyCommand(preset).with_algo("dqn-grid")  # the preset's HRM variants stay: refused

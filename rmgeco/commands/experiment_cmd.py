@@ -11,10 +11,10 @@ import dataclasses
 import json
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 import tyro
 
@@ -130,12 +130,17 @@ class StudyCommand:
     )
     """Where the runs go: --executor local (default) or ray, and Ray's options."""
 
-    def with_algo(self, name: str | None) -> StudyCommand:
-        """The command with algorithm ``name``'s defaults (None: unchanged)."""
+    def with_algo(self, name: str | None, variants: Sequence[str] | None = None) -> StudyCommand:
+        """The command with algorithm ``name``'s defaults (None: unchanged). ``variants``
+        (the command line's, when given) replace the study's in the same step: a preset's
+        own variants may need an algorithm the new one is not (HRM on a one-hot DQN)."""
         if name is None:
             return self
         train = dataclasses.replace(self.study.train, algo=algo_preset(name))
-        study = dataclasses.replace(self.study, train=train)
+        changes: dict[str, Any] = {"train": train}
+        if variants:
+            changes["variants"] = tuple(variants)
+        study = dataclasses.replace(self.study, **changes)
         return dataclasses.replace(self, study=study, algo_name=name)
 
 
@@ -176,8 +181,11 @@ def reproduce(args: list[str]) -> int:
     name, rest = args[0], args[1:]
     quick = bool(selector(rest, "--quick", takes_value=False))
     preset = get_preset(name, quick)
+    variants = selector(rest, "--variants", many=True)
+    assert variants is None or isinstance(variants, list)
     command = parse_command(
-        StudyCommand, lambda algo: StudyCommand(preset, quick=quick).with_algo(algo), rest,
+        StudyCommand,
+        lambda algo: StudyCommand(preset, quick=quick).with_algo(algo, variants), rest,
         prog=f"rmgeco reproduce {name}",
         description=f"Run the {name} preset; every field can be overridden.",
     )  # fmt: skip
