@@ -45,6 +45,7 @@ from rmgeco.training.episodes import (
     take,
     task_reward_of,
 )
+from rmgeco.training.memory import check_fits
 from rmgeco.training.pretrained import pretrained_params
 from rmgeco.training.recent import RecentEpisodes
 from rmgeco.training.seeds import pad_seeds, run_seeds, seed_keys, seed_parallel
@@ -319,6 +320,7 @@ class Trainer:
         self.devices = jax.local_device_count()
         self.sharded = self.devices > 1
         self.num_run_seeds = run_seeds(config.num_seeds)
+        check_fits(shape, self.num_run_seeds)  # before any buffer is allocated
         init = seed_parallel(self._init_batch, (c, 0, None), axes, self.num_run_seeds)
         chunk = seed_parallel(self._chunk_batch, (c, axes), (axes, 0), self.num_run_seeds)
         self._init = jax.jit(init)
