@@ -194,7 +194,10 @@ def test_reproduce_help_says_what_every_preset_runs_and_how_long(capsys):
     assert set(ABOUT) == set(PRESETS)  # a new preset needs its line
     assert main(["reproduce", "--help"]) == 0
     out = capsys.readouterr().out
-    assert "  fig3           42 runs x 15 seeds; the paper's Fig. 3" in out
-    assert "  office-crm     4 runs x 60 seeds; " in out and "(0.5 min)" in out
+    pad = " " * (len("zero-shot-observed") - len("fig3") + 2)  # the longest name, then two
+    assert f"  fig3{pad}42 runs x 15 seeds; the paper's Fig. 3" in out
+    assert "  office-crm          4 runs x 60 seeds; " in out and "(0.5 min)" in out
+    assert "  zero-shot-observed  6 runs x 15 seeds; " in out  # never runs into its name
+    assert "measured 2026-12-17 where no other date is given" in out
     assert main(["reproduce"]) == 2  # no preset: an error, and the list
     assert capsys.readouterr().err.startswith("rmgeco reproduce: error: a preset is needed: fig3")

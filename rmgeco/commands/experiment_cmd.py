@@ -172,7 +172,8 @@ def reproduce(args: list[str]) -> int:
               "then `rmgeco plot` it; --quick runs a version of it in minutes, --resume goes "
               "on where it stopped. `rmgeco reproduce PRESET --help` lists its fields, any of "
               "which can be set.\n\npresets (wall time in full on a 2-core CPU, measured "
-              f"2026-12-17, docs/experiments.md):\n{preset_listing()}")  # fmt: skip
+              "2026-12-17 where no other date is given; docs/experiments.md):\n"
+              f"{preset_listing()}")  # fmt: skip
         return 0
     if not args or args[0].startswith("-"):
         print(f"rmgeco reproduce: error: a preset is needed: {', '.join(PRESETS)}\n{usage}; "

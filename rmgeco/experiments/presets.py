@@ -321,11 +321,12 @@ measurements are)."""
 
 def preset_listing() -> str:
     """One line per preset: its name, runs and seeds, what it runs, and its wall time."""
-    lines = []
+    lines, width = [], max(map(len, PRESETS)) + 2
     for name, config in PRESETS.items():
         what, wall = ABOUT[name]
         runs = len(config.variants) if isinstance(config, LearningStudy) else len(plan(config))
-        lines.append(f"  {name:<15}{runs} runs x {config.train.num_seeds} seeds; {what} ({wall})")
+        lines.append(f"  {name:<{width}}{runs} runs x {config.train.num_seeds} seeds; {what} "
+                     f"({wall})")  # fmt: skip
     return "\n".join(lines)
 
 
