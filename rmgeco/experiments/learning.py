@@ -33,6 +33,7 @@ from rmgeco.algorithms.qlearning import QLearningConfig
 from rmgeco.core.contexts import ContextSet
 from rmgeco.core.registry import get_context_space
 from rmgeco.core.task import parse_resolution, parse_task_options
+from rmgeco.experiments.algo_options import canonical, split_options, with_options
 from rmgeco.experiments.executors import StudyProgress
 from rmgeco.experiments.learning_scores import (
     PERCENTILES,
@@ -46,7 +47,7 @@ from rmgeco.experiments.learning_scores import (
 from rmgeco.experiments.store import ResultsStore
 from rmgeco.experiments.study_config import resolution_label
 from rmgeco.experiments.units import Unit, store_rows
-from rmgeco.training.mods import hierarchical, mod_fields, variant_name
+from rmgeco.training.mods import hierarchical, mod_fields
 from rmgeco.training.runner import Runner
 from rmgeco.training.setup import make_grouped_setup, make_setup
 from rmgeco.training.train_config import TrainConfig
@@ -150,11 +151,9 @@ class LearningStudy:
             raise ValueError(f"num_contexts={self.num_contexts}: must be at least 1")
         if not 0.0 < self.threshold <= 1.0:
             raise ValueError(f"threshold={self.threshold}: a fraction in (0, 1]")
-        names = [variant_name(v) for v in self.variants]
+        names = self.variant_names()  # each variant's configuration is built (checked) here
         if not names or len(set(names)) < len(names):
             raise ValueError(f"variants {self.variants}: at least one, each once")
-        for variant in names:
-            self.train_config(variant)
         parse_task_options(self.task_options)
         for group in self.groups:
             parse_task_options((group,))
@@ -165,10 +164,19 @@ class LearningStudy:
                              f"{len(self.groups)} groups, so each gets as many seeds")  # fmt: skip
 
     def train_config(self, variant: str) -> TrainConfig:
-        """One variant's training configuration."""
+        """One variant's training configuration: its modifications, then its own algorithm
+        settings, if any (:mod:`rmgeco.experiments.algo_options`)."""
+        mods, options = split_options(variant)
         # Only the HRM modification reads the algorithm it is given, and keeps an hrm_algo.
         algo = self.train.algo if self.hrm_algo is None else self.hrm_algo
-        return dataclasses.replace(self.train, **mod_fields(variant, algo))
+        config = dataclasses.replace(self.train, **mod_fields(mods, algo))
+        if not options:
+            return config
+        return dataclasses.replace(config, algo=with_options(config.algo, options, variant))
+
+    def variant_names(self) -> list[str]:
+        """The variants' canonical names, in the study's order."""
+        return [canonical(v, self.train_config(v).algo) for v in self.variants]
 
     def context_groups(self) -> list[ContextSet]:
         """The contexts the variants train (and are evaluated) on: one set per group (one
@@ -187,8 +195,8 @@ class LearningStudy:
 
     def units(self) -> list[Unit]:
         """One unit per variant."""
-        return [Unit("source", variant_name(v), self.resolution, self.num_contexts)
-                for v in self.variants]  # fmt: skip
+        return [Unit("source", name, self.resolution, self.num_contexts)
+                for name in self.variant_names()]  # fmt: skip
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able (what the results store hashes), the algorithms' names included. Fields
@@ -247,7 +255,7 @@ def _curve_table(rows: Sequence[Mapping[str, Any]], metric: str, reach: str,
     head = " | ".join(f"p25 / p50 / p75 at {s:,}" for s in marks)
     lines = [f"| variant | first step with median >= {study.threshold} | {head} |",
              "| --- | --- |" + " --- |" * len(marks)]  # fmt: skip
-    order = {variant: i for i, variant in enumerate(study.variants)}  # others after, as met
+    order = {variant: i for i, variant in enumerate(study.variant_names())}  # others after
     for variant, values in sorted(by.items(), key=lambda item: order.get(item[0], len(order))):
         first = values.get(("value", None))
         cells = [" / ".join(f"{values[(f'p{p}', s)]:.2f}" for p in PERCENTILES) for s in marks]

@@ -32,7 +32,7 @@ def memory_bytes() -> int | None:
             return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
         except (ValueError, OSError, AttributeError):
             return None
-    limits = [(device.memory_stats() or {}).get("bytes_limit") for device in devices]
+    limits = [int((device.memory_stats() or {}).get("bytes_limit", 0)) for device in devices]
     return sum(limits) if all(limits) else None
 
 
