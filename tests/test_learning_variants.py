@@ -31,6 +31,7 @@ def test_options_set_the_variants_algorithm_and_names_are_canonical() -> None:
     assert plain.algo == DQNConfig() and plain.abstract_state and not plain.counterfactual
     assert tuned.algo == DQNConfig(batch_size=256, double_dqn=True, q_hidden=(64, 64))
     assert tuned.counterfactual and tuned.abstract_state
+    assert _dqn_study("AS,loss=l2").train_config("AS,loss=l2").algo.loss == "l2"
     assert [u.variant for u in study.units()] == study.variant_names()
     assert _dqn_study("AS,obs_hidden=()").train_config("AS,obs_hidden=()").algo.obs_hidden == ()
     with pytest.raises(ValueError, match="each once"):  # two spellings of one variant
@@ -57,6 +58,7 @@ def test_hrm_options_set_its_hierarchical_algorithm() -> None:
     ("AS,q_hidden=64,64", "option '64' is not FIELD=VALUE"),
     ("AS,q_hidden=6.4", "dqn q_hidden='6.4': layer widths joined by x, or ()"),
     ("AS,gamma=0.9,gamma=0.8", "gamma given twice"),
+    ("AS,loss=l1", "dqn loss='l1'; allowed: huber, l2"),
     ("AS,batch_size=0", "dqn batch_size=0: a whole number, at least 1"),  # the config's check
 ])  # fmt: skip
 def test_bad_options_are_refused_naming_the_variant(variant: str, message: str) -> None:

@@ -14,7 +14,7 @@ configuration's field order, values written back as read), so two spellings are 
 from __future__ import annotations
 
 import dataclasses
-from typing import Any
+from typing import Any, get_args, get_type_hints
 
 from rmgeco.training.mods import variant_name
 
@@ -49,8 +49,14 @@ def _read(config: Any, field: str, text: str, variant: str) -> Any:
         if isinstance(current, tuple):
             return () if text == "()" else tuple(int(width) for width in text.split("x"))
         if isinstance(current, str):
+            allowed = get_args(get_type_hints(type(config)).get(field))
+            if allowed and text not in allowed:  # a Literal: one of its names
+                raise ValueError(f"variant {variant!r}: {config.name} {field}={text!r}; "
+                                 f"allowed: {', '.join(map(str, allowed))}")  # fmt: skip
             return text
-    except ValueError:
+    except ValueError as error:
+        if "allowed:" in str(error):
+            raise
         pass
     kind = {bool: "true or false", int: "a whole number", float: "a number",
             tuple: "layer widths joined by x, or ()", str: "a name"}  # fmt: skip
