@@ -237,9 +237,16 @@ def test_the_water_presets_are_the_published_protocol_and_quick_fits_the_cpu() -
         20, 2_000_000, tuple(f"map={i}" for i in range(1, 11)))  # fmt: skip
     assert study.train.algo == config_of("dqn-water") and study.train.algo.crm_scales_replay
     assert [study.train_config(v).counterfactual for v in study.variants] == [
-        False, False, True, True, False, False]  # fmt: skip
+        False, False, True, True, False, False, True, True, True, True]  # fmt: skip
     assert [study.train_config(v).abstract_state for v in study.variants] == [True] * 4 + [
-        False] * 2  # fmt: skip
+        False] * 2 + [True] * 4  # fmt: skip
+    # The reference's network variants (CRM on 3 x 512, 3 x 256, 6 x 64) and QRM (6 x 64 a
+    # state): the published DQN otherwise, CRM's batch scaled as published.
+    networks = [study.train_config(v) for v in study.variants[6:]]
+    assert [c.algo.q_hidden for c in networks] == [(512,) * 3, (256,) * 3] + [(64,) * 6] * 2
+    assert [c.state_networks for c in networks] == [False] * 3 + [True]
+    assert networks[3].algo == dataclasses.replace(
+        config_of("dqn-water"), dueling=False, dueling_hidden=(), q_hidden=(64,) * 6)  # fmt: skip
     hrm = study.train_config("RS+HRM")
     assert hrm.reward_shaping and hrm.algo == DHRMConfig()  # the published DHRM
     quick_hrm = get_preset("water", quick_run=True).train_config("HRM").algo
@@ -257,7 +264,7 @@ def test_the_water_presets_are_the_published_protocol_and_quick_fits_the_cpu() -
     quick = get_preset("water", quick_run=True)
     assert (quick.groups, quick.train.num_seeds, quick.train.total_steps) == (
         ("map=1", "map=2"), 4, 500_000)  # fmt: skip
-    assert quick.train.algo.q_hidden == (128, 128) and quick.variants == study.variants
+    assert quick.train.algo.q_hidden == (128, 128) and quick.variants == study.variants[:6]
     assert not quick.train.algo.crm_scales_replay
 
 

@@ -92,6 +92,15 @@ WATER_VARIANTS = ("AS", "AS+RS", "AS+CRM", "AS+RS+CRM", "HRM", "RS+HRM")
 and with both, AS being the RM one-hot every one of them reads; deep HRM plain and with RS
 (HRM on the study's DQN: :func:`rmgeco.training.mods.hierarchical`; its networks read the
 option's and the state's one-hots, not AS)."""
+SIX_BY_64 = "x".join(["64"] * 6)
+WATER_NETWORK_VARIANTS = (
+    "AS+CRM,q_hidden=512x512x512", "AS+CRM,q_hidden=256x256x256", f"AS+CRM,q_hidden={SIX_BY_64}",
+    f"QRM,dueling=false,dueling_hidden=(),q_hidden={SIX_BY_64}",
+)  # fmt: skip
+"""What the reference runs on Water beside :data:`WATER_VARIANTS` (``scripts/run_water.sh``,
+``results/README.md``; multi-task only, one run per world where rmgeco's study gives them its
+20): CRM on 3 x 512, 3 x 256 and 6 x 64 networks, and QRM with one 6 x 64 network per (task,
+state) pair (plain heads: QRM's per-state networks have no dueling streams)."""
 WATER_QUICK_ALGO = dataclasses.replace(
     WATER, q_hidden=(128, 128), dueling_hidden=(32,), learning_rate=1e-4,
     epsilon_decay_steps=50_000, buffer_size=1_000_000, crm_scales_replay=False,

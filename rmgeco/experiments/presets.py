@@ -24,6 +24,7 @@ from rmgeco.experiments.learning import (
     OFFICE_PROTOCOL,
     TABULAR_VARIANTS,
     WATER_MAPS,
+    WATER_NETWORK_VARIANTS,
     WATER_PROTOCOL,
     WATER_QUICK_ALGO,
     WATER_QUICK_HRM,
@@ -231,7 +232,7 @@ PRESETS: dict[str, Study] = {
         context_space="tasks",
         num_contexts=10,
         groups=WATER_MAPS,
-        variants=WATER_VARIANTS,
+        variants=WATER_VARIANTS + WATER_NETWORK_VARIANTS,
         train=WATER_PROTOCOL,
     ),
     "water-single": LearningStudy(
@@ -255,7 +256,11 @@ def _water_quick(train: TrainConfig) -> TrainConfig:
 
 QUICK: dict[str, Study] = {
     name: dataclasses.replace(
-        study, groups=WATER_MAPS[:2], train=_water_quick(study.train), hrm_algo=WATER_QUICK_HRM
+        study,
+        groups=WATER_MAPS[:2],
+        train=_water_quick(study.train),
+        hrm_algo=WATER_QUICK_HRM,
+        variants=WATER_VARIANTS,
     )
     for name, study in PRESETS.items()
     if isinstance(study, LearningStudy) and study.setting == "water"
@@ -263,7 +268,8 @@ QUICK: dict[str, Study] = {
 """Quick forms of their own, where :func:`quick`'s general rule would not fit (Water: the
 published network is GPU-sized): two start states, 2 runs each, a smaller network
 (:data:`rmgeco.experiments.learning.WATER_QUICK_ALGO`, and for HRM ``WATER_QUICK_HRM``),
-500,000 steps, greedy evaluations
+500,000 steps, the six variants of :data:`~rmgeco.experiments.learning.WATER_VARIANTS` (not
+the network variants: they are the published network's size or more), greedy evaluations
 every 50,000 (an evaluation of Water's ten 600-step tasks costs seconds here: at every
 20,000 they took most of the study's time)."""
 
@@ -310,7 +316,7 @@ ABOUT: dict[str, tuple[str, str]] = {
                      "1-10", "7.7 min (2026-12-24)"),
     "water": ("the reward-machine literature's Water protocol: t1-t10 in turn, 2 runs on each "
               "of start states 1-10, the reference's DQN plain / RS / CRM / RS+CRM, deep HRM "
-              "/ RS+HRM", "GPU-sized, not run in full; --quick 31.9 min (2026-12-24)"),
+              "/ RS+HRM, CRM on 3 other networks, QRM (--quick: the first six)", "GPU-sized, not run in full; --quick 31.9 min (2026-12-24)"),
     "water-single": ("the Water protocol's single task: t10 alone, 2 runs on each of start "
                      "states 1-10", "GPU-sized, not run in full; --quick 19.6 min (2026-12-24)"),
 }  # fmt: skip
